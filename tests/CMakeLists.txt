@@ -1,0 +1,40 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# The shared model set sits beside the checkout when present; tests that use it skip otherwise.
+get_filename_component(VENEER_SHARED_MODELS "${PROJECT_SOURCE_DIR}/../shared/data/models" ABSOLUTE)
+
+add_library(veneer_test_support STATIC support/mesh_factory.cpp)
+target_link_libraries(veneer_test_support PUBLIC veneer_core GTest::gtest PRIVATE PkgConfig::STB)
+target_compile_definitions(veneer_test_support PUBLIC
+  VENEER_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  VENEER_SHARED_MODELS_DIR="${VENEER_SHARED_MODELS}"
+  VENEER_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/output")
+file(MAKE_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/output")
+
+add_executable(core_tests
+  core/import_test.cpp
+  core/export_test.cpp
+  core/mesh_query_test.cpp
+  core/bad_input_test.cpp
+  core/link_guard_test.cpp
+  core/render_test.cpp
+)
+target_link_libraries(core_tests PRIVATE veneer_test_support veneer_warnings
+  TinyGLTF::TinyGLTF draco::draco PkgConfig::STB GTest::gtest_main ${CMAKE_DL_LIBS})
+gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+# Exported files must pass the Khronos glTF validator (npm gltf-validator, installed by
+# scripts/install-deps into web/node_modules).
+find_program(NODE_EXECUTABLE node REQUIRED)
+add_test(NAME gltf_validator_accepts_exports
+  COMMAND ${CMAKE_COMMAND}
+    -DVENEER=$<TARGET_FILE:veneer> -DNODE=${NODE_EXECUTABLE}
+    -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DSHARED=${VENEER_SHARED_MODELS}
+    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/output/validator
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/validate_exports.cmake)
+set_tests_properties(gltf_validator_accepts_exports PROPERTIES TIMEOUT 600)
+
+add_test(NAME cli_reports_bad_files_in_one_line
+  COMMAND ${CMAKE_COMMAND} -DVENEER=$<TARGET_FILE:veneer> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/output/cli
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_errors.cmake)

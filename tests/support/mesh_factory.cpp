@@ -1,0 +1,148 @@
+#include "tests/support/mesh_factory.h"
+
+#include <algorithm>
+#include <cstring>
+
+#include <stb_image_write.h>
+
+namespace veneer::test {
+
+using nlohmann::json;
+
+std::vector<uint8_t> checker_png(int w, int h, int cells) {
+  std::vector<uint8_t> px(size_t(w) * h * 4);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      bool on = ((x * cells / w) + (y * cells / h)) % 2;
+      uint8_t* p = &px[(size_t(y) * w + x) * 4];
+      p[0] = on ? 230 : 40;
+      p[1] = on ? 200 : 60;
+      p[2] = on ? 60 : 180;
+      p[3] = 255;
+    }
+  std::vector<uint8_t> out;
+  stbi_write_png_to_func(
+      [](void* ctx, void* data, int size) {
+        auto* o = static_cast<std::vector<uint8_t>*>(ctx);
+        o->insert(o->end(), static_cast<uint8_t*>(data), static_cast<uint8_t*>(data) + size);
+      },
+      &out, w, h, 4, px.data(), w * 4);
+  return out;
+}
+
+namespace {
+
+void add_textured_material(core::Asset& a) {
+  core::Image im;
+  im.name = "checker";
+  im.mime_type = "image/png";
+  im.bytes = checker_png(16, 16, 4);
+  a.images.push_back(im);
+  a.textures = json::array({{{"source", 0}}});
+  a.materials.push_back(json{{"name", "checker"},
+                             {"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}, {"metallicFactor", 0.0}}}});
+}
+
+}  // namespace
+
+core::Asset make_cube() {
+  core::Asset a;
+  add_textured_material(a);
+  a.materials.push_back(json{{"name", "plain"}, {"pbrMetallicRoughness", {{"baseColorFactor", {0.8, 0.2, 0.2, 1.0}}}}});
+  a.parts.push_back(core::Part{"cube", 0, 0, 0, nullptr});
+  core::Mesh& m = a.mesh;
+  for (int i = 0; i < 8; ++i) m.positions.push_back({float(i & 1), float((i >> 1) & 1), float((i >> 2) & 1)});
+  // faces as position quads, counter-clockwise from outside, with their normal
+  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  const float normals[6][3] = {{0, 0, -1}, {0, 0, 1}, {0, -1, 0}, {0, 1, 0}, {-1, 0, 0}, {1, 0, 0}};
+  const core::Vec2 uvs[4] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  m.uv.resize(1);
+  for (int f = 0; f < 6; ++f) {
+    uint32_t base = uint32_t(m.wedge_position.size());
+    for (int k = 0; k < 4; ++k) {
+      m.wedge_position.push_back(uint32_t(quads[f][k]));
+      m.uv[0].push_back({uvs[k][0] * 0.5f + 0.5f * (f % 2), uvs[k][1] * 0.5f});
+      m.normal.push_back({normals[f][0], normals[f][1], normals[f][2]});
+    }
+    uint32_t mat = (f < 2) ? 1 : 0;
+    m.triangles.push_back({base, base + 1, base + 2});
+    m.triangles.push_back({base, base + 2, base + 3});
+    for (int t = 0; t < 2; ++t) {
+      m.triangle_material.push_back(mat);
+      m.triangle_part.push_back(0);
+    }
+  }
+  return a;
+}
+
+core::Asset make_grid(int n) {
+  core::Asset a;
+  add_textured_material(a);
+  a.parts.push_back(core::Part{"grid", 0, 0, 0, nullptr});
+  core::Mesh& m = a.mesh;
+  m.uv.resize(1);
+  for (int y = 0; y <= n; ++y)
+    for (int x = 0; x <= n; ++x) {
+      m.positions.push_back({float(x) / n, float(y) / n, 0.f});
+      m.wedge_position.push_back(uint32_t(m.positions.size() - 1));
+      m.uv[0].push_back({float(x) / n, 1.0f - float(y) / n});
+      m.normal.push_back({0, 0, 1});
+    }
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      uint32_t i = uint32_t(y * (n + 1) + x);
+      m.triangles.push_back({i, i + 1, i + uint32_t(n) + 2});
+      m.triangles.push_back({i, i + uint32_t(n) + 2, i + uint32_t(n) + 1});
+      m.triangle_material.insert(m.triangle_material.end(), {0, 0});
+      m.triangle_part.insert(m.triangle_part.end(), {0, 0});
+    }
+  return a;
+}
+
+core::Asset make_tetrahedron() {
+  core::Asset a;
+  a.materials.push_back(json{{"name", "grey"}});
+  a.parts.push_back(core::Part{"tetra", 0, 0, 0, nullptr});
+  core::Mesh& m = a.mesh;
+  m.positions = {{1, 1, 1}, {1, -1, -1}, {-1, 1, -1}, {-1, -1, 1}};
+  m.wedge_position = {0, 1, 2, 3};
+  m.triangles = {{0, 1, 2}, {0, 3, 1}, {0, 2, 3}, {1, 3, 2}};
+  m.triangle_material = {0, 0, 0, 0};
+  m.triangle_part = {0, 0, 0, 0};
+  return a;
+}
+
+std::vector<std::vector<uint32_t>> canonical_triangles(const core::Mesh& m) {
+  auto bits = [](float f) {
+    uint32_t u;
+    std::memcpy(&u, &f, 4);
+    return u;
+  };
+  std::vector<std::vector<uint32_t>> out;
+  out.reserve(m.triangles.size());
+  for (size_t t = 0; t < m.triangles.size(); ++t) {
+    std::vector<std::vector<uint32_t>> corners;
+    for (uint32_t w : m.triangles[t]) {
+      std::vector<uint32_t> c;
+      for (float f : m.positions[m.wedge_position[w]]) c.push_back(bits(f));
+      for (const auto& set : m.uv)
+        for (float f : set[w]) c.push_back(bits(f));
+      if (m.has_normals())
+        for (float f : m.normal[w]) c.push_back(bits(f));
+      if (m.has_colors())
+        for (float f : m.color[w]) c.push_back(bits(f));
+      corners.push_back(c);
+    }
+    size_t first = std::min_element(corners.begin(), corners.end()) - corners.begin();
+    std::vector<uint32_t> key = {m.triangle_material[t]};
+    for (int k = 0; k < 3; ++k) {
+      const auto& c = corners[(first + k) % 3];
+      key.insert(key.end(), c.begin(), c.end());
+    }
+    out.push_back(std::move(key));
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace veneer::test

@@ -1,0 +1,30 @@
+// Procedural assets for unit tests, built in code (no files needed).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/asset.h"
+
+namespace veneer::test {
+
+// A w x h RGBA PNG with a checker pattern, as encoded bytes.
+std::vector<uint8_t> checker_png(int w, int h, int cells);
+
+// Unit cube (24 wedges, 12 triangles) with a UV seam on every edge, two materials (top and
+// bottom use material 1, the sides material 0), material 0 textured with a checker PNG.
+core::Asset make_cube();
+
+// An n x n quad grid in the z = 0 plane, 2 n^2 triangles, UVs = (x, y) / n, one material,
+// normals +z.
+core::Asset make_grid(int n);
+
+// A regular tetrahedron, one material, no UVs.
+core::Asset make_tetrahedron();
+
+// Every triangle as its three corners' attribute bits (position, all UVs, normal, colour) plus
+// material, rotated so the smallest corner comes first, then sorted: equal for two meshes that
+// hold the same triangles whatever their numbering.
+std::vector<std::vector<uint32_t>> canonical_triangles(const core::Mesh& mesh);
+
+}  // namespace veneer::test

@@ -1,0 +1,41 @@
+# Converts the bundled models (and the shared ones when present) to GLB, Draco GLB and .gltf,
+# then runs the Khronos glTF validator over every output. Any validator error fails the test.
+file(REMOVE_RECURSE "${OUT}")
+file(MAKE_DIRECTORY "${OUT}")
+set(inputs
+  "${SOURCE_DIR}/tests/data/models/sofa_03/sofa_03_1k.gltf"
+  "${SOURCE_DIR}/tests/data/models/painted_wooden_stool/painted_wooden_stool_1k.gltf")
+foreach(rel GlamVelvetSofa/glTF-Binary/GlamVelvetSofa.glb SheenChair/glTF/SheenChair.gltf
+            WickerChair/glTF-Binary/WickerChair.glb wooden_bookshelf_worn/wooden_bookshelf_worn_1k.gltf
+            painted_wooden_cabinet/painted_wooden_cabinet_1k.gltf Duck/glTF-Draco/Duck.gltf
+            Duck/glTF-Quantized/Duck.gltf ToyCar/glTF/ToyCar.gltf)
+  if(EXISTS "${SHARED}/${rel}")
+    list(APPEND inputs "${SHARED}/${rel}")
+  endif()
+endforeach()
+set(outputs)
+set(i 0)
+foreach(in ${inputs})
+  get_filename_component(stem "${in}" NAME_WE)
+  foreach(variant plain draco gltf)
+    set(args)
+    set(out "${OUT}/${i}_${stem}.glb")
+    if(variant STREQUAL "draco")
+      set(args --draco)
+      set(out "${OUT}/${i}_${stem}_draco.glb")
+    elseif(variant STREQUAL "gltf")
+      file(MAKE_DIRECTORY "${OUT}/${i}_${stem}_gltf")
+      set(out "${OUT}/${i}_${stem}_gltf/${stem}.gltf")
+    endif()
+    execute_process(COMMAND "${VENEER}" convert "${in}" "${out}" ${args} RESULT_VARIABLE rc OUTPUT_QUIET)
+    if(NOT rc EQUAL 0)
+      message(FATAL_ERROR "veneer convert ${in} ${out} failed (${rc})")
+    endif()
+    list(APPEND outputs "${out}")
+  endforeach()
+  math(EXPR i "${i} + 1")
+endforeach()
+execute_process(COMMAND "${NODE}" "${SOURCE_DIR}/tests/js/validate_gltf.mjs" ${outputs} RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "the glTF validator reported errors")
+endif()
