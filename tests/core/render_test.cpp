@@ -318,6 +318,46 @@ TEST(RenderTest, FineGridLeavesNoCracksAndBackFacesAreCulled) {
   EXPECT_EQ(std::count(hidden.coverage.begin(), hidden.coverage.end(), 1), 0);
 }
 
+TEST(RenderTest, SharedEdgePixelsBelongToExactlyOneTriangle) {
+  // a fan of 8 triangles around the point that projects onto the centre of pixel (32, 24) of a
+  // 65x49 image, so the edges along the axes run exactly through pixel centres: rendered one
+  // triangle at a time, every pixel of the fan is drawn by exactly one of them (top-left rule)
+  const int w = 65, h = 49;
+  const Vec3 rim[8] = {{1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {-1, 1, 0}, {-1, 0, 0}, {-1, -1, 0}, {0, -1, 0}, {1, -1, 0}};
+  Camera cam;
+  cam.eye = {0, 0, 3};
+  cam.near_plane = 0.1;
+  auto one = [](const std::vector<std::array<Vec3, 3>>& tris) {
+    Asset a;
+    for (const auto& t : tris) {
+      uint32_t base = uint32_t(a.mesh.positions.size());
+      for (int k = 0; k < 3; ++k) {
+        a.mesh.positions.push_back(t[size_t(k)]);
+        a.mesh.wedge_position.push_back(base + uint32_t(k));
+      }
+      add_triangle(a.mesh, base, base + 1, base + 2, kNoMaterial, 0);
+    }
+    return a;
+  };
+  std::vector<std::array<Vec3, 3>> fan;
+  for (int k = 0; k < 8; ++k) fan.push_back({Vec3{0, 0, 0}, rim[k], rim[(k + 1) % 8]});
+  Result<PreparedAsset> whole = prepare_asset(one(fan));
+  ASSERT_TRUE(whole.is_ok());
+  RenderImage all = render(*whole, cam, w, h, RenderMode::kUnlit);
+  std::vector<int> count(size_t(w) * h, 0);
+  for (const auto& t : fan) {
+    Result<PreparedAsset> p = prepare_asset(one({t}));
+    ASSERT_TRUE(p.is_ok());
+    RenderImage img = render(*p, cam, w, h, RenderMode::kUnlit);
+    for (size_t i = 0; i < count.size(); ++i) count[i] += img.coverage[i];
+  }
+  ASSERT_EQ(count[size_t(24 * w + 32)], 1);  // the centre vertex itself
+  for (size_t i = 0; i < count.size(); ++i) {
+    ASSERT_LE(count[i], 1) << "pixel " << i % w << "," << i / w << " drawn twice";
+    ASSERT_EQ(count[i], int(all.coverage[i])) << "pixel " << i % w << "," << i / w;
+  }
+}
+
 TEST(RenderTest, NearPlaneClipsTrianglesThroughTheCamera) {
   // a large floor that passes under and behind the camera must still cover the lower half
   Asset a;
