@@ -4,5 +4,6 @@ add_executable(veneer
   inspect_command.cpp
   convert_command.cpp
   eval_command.cpp
+  simplify_command.cpp
 )
 target_link_libraries(veneer PRIVATE veneer_core veneer_warnings)

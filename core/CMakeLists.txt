@@ -9,6 +9,7 @@ add_library(veneer_core STATIC
   io/gltf_export.cpp
   io/obj_export.cpp
   io/image_info.cpp
+  decimate.cpp
   render/raster.cpp
   render/eval.cpp
 )

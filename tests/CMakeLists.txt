@@ -38,3 +38,7 @@ set_tests_properties(gltf_validator_accepts_exports PROPERTIES TIMEOUT 600)
 add_test(NAME cli_reports_bad_files_in_one_line
   COMMAND ${CMAKE_COMMAND} -DVENEER=$<TARGET_FILE:veneer> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/output/cli
     -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_errors.cmake)
+
+if(VENEER_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

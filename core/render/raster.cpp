@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <limits>
 #include <map>
 #include <utility>
@@ -209,12 +208,12 @@ class Preparer {
     out.uv_set = std::min(out.uv_set, kMaxUvSets);
 
     int64_t tex_index = index_or_none(member(info, "index"));
-    const nlohmann::json& textures = asset_.textures;
-    if (tex_index < 0 || !textures.is_array() || size_t(tex_index) >= textures.size()) {
+    const nlohmann::json& gltf_textures = asset_.textures;
+    if (tex_index < 0 || !gltf_textures.is_array() || size_t(tex_index) >= gltf_textures.size()) {
       warn("material " + std::to_string(index) + ": baseColorTexture index out of range, ignored");
       return out;
     }
-    const nlohmann::json* texture = &textures[size_t(tex_index)];
+    const nlohmann::json* texture = &gltf_textures[size_t(tex_index)];
     int64_t sampler = index_or_none(member(texture, "sampler"));
     if (sampler >= 0 && asset_.samplers.is_array() && size_t(sampler) < asset_.samplers.size()) {
       const nlohmann::json* s = &asset_.samplers[size_t(sampler)];
@@ -225,10 +224,10 @@ class Preparer {
     return out;
   }
 
-  void warn(std::string message) { warnings_.push_back(std::move(message)); }
+  void warn(std::string message) { warnings.push_back(std::move(message)); }
 
-  std::vector<RenderTexture> textures_;
-  std::vector<std::string> warnings_;
+  std::vector<RenderTexture> textures;
+  std::vector<std::string> warnings;
 
  private:
   // decodes an image once however many materials use it; -1 when it cannot be decoded
@@ -252,9 +251,9 @@ class Preparer {
         if (pixels == nullptr) {
           warn(where + " failed to decode (" + std::string(stbi_failure_reason()) + "); texture ignored");
         } else {
-          textures_.push_back(build_texture(pixels, w, h));
+          textures.push_back(build_texture(pixels, w, h));
           stbi_image_free(pixels);
-          result = int(textures_.size() - 1);
+          result = int(textures.size() - 1);
         }
       }
     }
@@ -409,8 +408,8 @@ Result<PreparedAsset> prepare_asset(const Asset& asset) {
   if (bad_material > 0)
     prep.warn(std::to_string(bad_material) + " triangles use a material index past the " +
               std::to_string(nm) + " materials: default material used");
-  out.textures = std::move(prep.textures_);
-  out.warnings = std::move(prep.warnings_);
+  out.textures = std::move(prep.textures);
+  out.warnings = std::move(prep.warnings);
   return out;
 }
 

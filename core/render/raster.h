@@ -118,7 +118,9 @@ struct RenderMaterial {
 };
 
 // An asset turned into what render() reads, built once and rendered from many cameras.
-// Triangles are expanded to corners (3 per triangle) in canonical corner order.
+// Triangles are expanded to corners (3 per triangle) in canonical corner order. Memory: about
+// 64-148 bytes per triangle (by which attributes the mesh has) and 21 bytes per texel of each
+// base colour image (float RGBA plus mips).
 struct PreparedAsset {
   std::vector<RenderTexture> textures;
   std::vector<RenderMaterial> materials;     // the asset's, then one default material at the end

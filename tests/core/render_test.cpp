@@ -192,7 +192,7 @@ TEST(RenderTest, IdenticalModelsScoreExactlyZero) {
 }
 
 TEST(RenderTest, ShuffledTriangleOrderScoresExactlyZero) {
-  // 2,2K sphere triangles meeting at shared edges, plus coplanar overlapping quads whose depth
+  // about 4K sphere triangles meeting at shared edges, plus coplanar overlapping quads whose depth
   // ties must not be settled by draw order
   Asset a = make_scene(32, 64);
   for (uint32_t seed : {1u, 2u, 3u}) {
@@ -441,7 +441,12 @@ TEST(RenderTest, TinySceneMatchesGoldenPng) {
 }
 
 TEST(RenderTest, RealSofaAgainstItselfScoresZero) {
-  const std::string path = "/work/shared/data/models/sofa_03/sofa_03_1k.gltf";
+#ifdef VENEER_SHARED_MODELS_DIR
+  const std::string shared = VENEER_SHARED_MODELS_DIR;
+#else
+  const std::string shared = "/work/shared/data/models";
+#endif
+  const std::string path = shared + "/sofa_03/sofa_03_1k.gltf";
   if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " is not present";
   Result<Asset> a = import_file(path);
   ASSERT_TRUE(a.is_ok()) << a.status().to_string();

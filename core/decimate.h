@@ -1,0 +1,123 @@
+// Texture-preserving decimation (Pan, Xian et al., "Texture-preserving decimation of furniture
+// models", JCST 34(6), 2019), and where it admits limits, beyond it.
+//
+// An edge collapse u -> v removes position u and the one or two triangles on edge (u, v); v
+// moves to the collapse's placement. Every collapse is scored
+//
+//     E_edge = lambda * E_shape + (1 - lambda) * E_seam + delta            (lowest first)
+//
+//   E_shape  area-weighted (w(S) = S, or 1 with Weight::kUniform) mean squared point-to-plane
+//            distance of the placement to the planes around u and v, divided by the squared
+//            bounding-box diagonal so lambda means the same on every model.
+//   E_seam   0 for a general edge (no endpoint on a seam); 1 + cos(angle between the two seam
+//            edges at the removed vertex) for an edge along a seam or border, which collapses
+//            onto an endpoint; infinite for an edge with exactly one endpoint on a seam (paper
+//            mode; default mode allows it in its last stage, see below).
+//   delta    infinite when the collapse would create a triangle whose corners share a texture
+//            coordinate (mirrored UVs), else 0.
+//
+// Which collapses exist is a table over (kind of u, kind of v, edge on a seam?) in
+// decimate.cpp; kinds are interior, seam (UV/normal/colour discontinuity, material border or
+// mesh border) and locked (non-manifold). Every collapse also keeps the mesh valid: link
+// condition (no change of topology), no face normal turning by more than max_normal_angle, no
+// flipped or degenerate UV triangle, no identical-UV triangle, non-manifold vertices untouched,
+// mesh borders move only along themselves (as seams), and no part shrinks below a fan of its
+// own (tiny parts are never deleted).
+//
+// Paper mode (Options::paper): E_shape is recomputed from the current faces around u and v
+// after every collapse, the new vertex takes the UV of the closer endpoint, and only collapses
+// with E_shape <= alpha * max E_shape (over the input's edges) and E_seam <= epsilon happen. The
+// target may not be reached; the result says why.
+//
+// Default mode: E_shape measures the distance to the original planes (accumulated quadrics, so
+// errors cannot creep), the new vertex's attributes (every UV set, normal, colour) are
+// interpolated at its projection onto the old faces, and when the paper's collapsible set runs
+// out before the target the rules relax in stages:
+//   stage 0  the paper's thresholds (alpha, epsilon)
+//   stage 1  no alpha threshold
+//   stage 2  epsilon 1.0 (seams bent up to 90 degrees may shorten)
+//   stage 3  an interior vertex may collapse onto a seam vertex (keeping the seam's wedges)
+//            when that neither flips nor stretches the texture by more than 4x
+// and the result reports the stage reached.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/asset.h"
+#include "core/status.h"
+
+namespace veneer::core {
+
+struct DecimateOptions {
+  size_t target_faces = 0;        // stop at or below this many triangles
+  bool paper = false;             // the paper's method exactly (see above)
+  double lambda = 0.05;
+  double alpha = 0.9;
+  double epsilon = 0.1;
+  enum class Weight { kArea, kUniform } weight = Weight::kArea;  // w(S) = S or w(S) = 1
+  double max_normal_angle_deg = 80;  // largest turn of a face normal a collapse may cause
+  // Called now and then with the fraction done (0..1); return false to cancel.
+  std::function<bool(double)> progress;
+};
+
+// Why decimation stopped.
+enum class StopReason { kTargetReached, kThresholds, kNoLegalCollapse, kCancelled };
+const char* stop_reason_name(StopReason r);
+
+// The undo record of one collapse, enough to restore the mesh before it exactly.
+// Triangle ids and wedge ids are those of the input mesh (never renumbered during decimation).
+struct Collapse {
+  uint32_t removed;            // position u, gone after the collapse
+  uint32_t kept;               // position v
+  Vec3 kept_before;            // v's position before (u's is the input's)
+  Vec3 kept_after;
+  uint32_t removed_triangles[2];  // 0xffffffff when only one
+  uint32_t corners_begin, corners_end;  // range in DecimateResult::corner_changes
+  uint32_t wedges_begin, wedges_end;    // range in DecimateResult::wedge_changes
+  float error;                 // sqrt(E_shape): placement distance / bounding-box diagonal
+  uint8_t stage;               // relaxation stage that allowed it (0 in paper mode)
+};
+
+struct CornerChange {
+  uint32_t corner;      // triangle * 3 + k
+  uint32_t old_wedge;   // the wedge it named before (the new one is in the final mesh)
+};
+
+struct WedgeChange {
+  uint32_t wedge;       // a wedge of v whose attributes the collapse replaced
+  uint32_t old_slot;    // index into DecimateResult::old_attributes (one row per change)
+};
+
+struct DecimateResult {
+  Asset asset;                  // the decimated asset, compacted (materials etc. unchanged)
+  size_t faces_in = 0, faces_out = 0, target = 0;
+  StopReason stop = StopReason::kNoLegalCollapse;
+  int stage_reached = 0;        // highest relaxation stage used
+  double max_error = 0, mean_error = 0;  // over collapses, relative to the bounding-box diagonal
+  size_t seam_edges_in = 0, seam_edges_out = 0;
+
+  // The collapse log, in order, against the input mesh's numbering; `final_mesh` is the input
+  // mesh after all collapses, uncompacted (dead triangles have corners 0xffffffff).
+  std::vector<Collapse> collapses;
+  std::vector<CornerChange> corner_changes;
+  std::vector<WedgeChange> wedge_changes;
+  std::vector<float> old_attributes;  // rows of (2 * uv sets + 3 if normals + 4 if colours)
+  Mesh final_mesh;
+};
+
+// Decimates `input` to options.target_faces (or as close as the rules allow).
+// Preconditions: none on the mesh (locked regions are detected); wedge arrays consistent.
+// Errors: kInvalidInput for inconsistent arrays; kCancelled when progress returns false.
+Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& options);
+
+// Restores the mesh before the last `count` collapses of `result` (for tests and tools):
+// applies the undo log backwards to a copy of result.final_mesh.
+Mesh undo_collapses(const DecimateResult& result, size_t count);
+
+// Drops dead triangles and unused wedges/positions (the order of what is kept is preserved).
+Mesh compact(const Mesh& mesh);
+
+}  // namespace veneer::core
