@@ -94,12 +94,16 @@ enum Rule : uint8_t {
   kGeneral,    // both interior: optimal placement, attributes interpolated
   kAlongSeam,  // both on the seam, edge on the seam: removed vertex slides onto the kept one
   kOntoSeam,   // interior onto seam vertex: kept stays, removed corners take its wedges
+  kFree,       // last resort: kept stays; wedges of the removed vertex that no edge face carries
+               // over move with their corners to the kept position (the seam changes shape)
 };
 
 // kRules[kind of removed][kind of kept][edge lies on a seam]
+// (locked vertices never move and are never removed; collapsing onto one keeps it in place)
 constexpr Rule kRules[3][3][2] = {
-    /* removed interior */ {{kGeneral, kForbidden}, {kOntoSeam, kForbidden}, {kForbidden, kForbidden}},
-    /* removed seam     */ {{kForbidden, kForbidden}, {kForbidden, kAlongSeam}, {kForbidden, kForbidden}},
+    /*                      kept interior        kept seam             kept locked          */
+    /* removed interior */ {{kGeneral, kFree},   {kOntoSeam, kFree},   {kOntoSeam, kForbidden}},
+    /* removed seam     */ {{kFree, kFree},      {kFree, kAlongSeam},  {kForbidden, kAlongSeam}},
     /* removed locked   */ {{kForbidden, kForbidden}, {kForbidden, kForbidden}, {kForbidden, kForbidden}},
 };
 
@@ -107,6 +111,8 @@ struct Stage {
   double alpha;      // multiple of max E_shape; infinity = off
   double epsilon;    // largest E_seam
   bool onto_seam;    // kOntoSeam allowed
+  bool free;         // kFree allowed
+  double normal_angle_deg;  // largest face-normal turn
 };
 
 struct Candidate {
@@ -125,7 +131,9 @@ struct HeapEntry {
 
 class Decimator {
  public:
-  Decimator(const Asset& in, const DecimateOptions& o) : opt_(o), mesh_(in.mesh) {}
+  Decimator(const Asset& in, const DecimateOptions& o) : opt_(o), mesh_(in.mesh) {
+    separate_parts_at_nonmanifold_edges(mesh_);
+  }
 
   Status run(DecimateResult* out);
 
@@ -175,6 +183,7 @@ class Decimator {
   std::vector<uint32_t> mark_;
   uint32_t stamp_ = 0;
   std::vector<std::pair<uint32_t, uint32_t>> wedge_map_;
+  std::vector<uint32_t> rehome_;  // wedges of u that move to v (kFree)
   std::vector<float> new_attr_;  // attributes for the kept wedge (general collapses)
   uint32_t new_attr_wedge_ = kNone;
 
@@ -233,7 +242,7 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
   c.removed = u;
   c.kept = v;
   c.rule = rule;
-  double seam = 0;
+  double seam = rule == kFree ? 2.0 : 0.0;  // ranks last-resort collapses by shape among themselves
   if (rule == kAlongSeam) {
     // the removed vertex must sit inside a seam run: exactly two seam edges, one towards v
     uint32_t nb[3];
@@ -292,10 +301,9 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
 Candidate Decimator::evaluate(uint32_t a, uint32_t b, const Stage& st) const {
   bool on_seam = edge_on_seam(a, b);
   Rule ab = kRules[kind_[a]][kind_[b]][on_seam], ba = kRules[kind_[b]][kind_[a]][on_seam];
-  if (!st.onto_seam) {
-    if (ab == kOntoSeam) ab = kForbidden;
-    if (ba == kOntoSeam) ba = kForbidden;
-  }
+  auto gate = [&](Rule r) { return (r == kOntoSeam && !st.onto_seam) || (r == kFree && !st.free) ? kForbidden : r; };
+  ab = gate(ab);
+  ba = gate(ba);
   Candidate best;
   if (ab == kGeneral) return evaluate_direction(a, b, ab, st);  // symmetric
   if (ab != kForbidden) best = evaluate_direction(a, b, ab, st);
@@ -346,15 +354,21 @@ bool Decimator::legal(const Candidate& c) {
     bool found = false;
     for (auto& [from, to] : wedge_map_)
       if (from == wu) {
-        if (to != wv && !mesh_.same_attributes(to, wv)) return false;  // one wedge cannot go two ways
+        if (to != wv && !mesh_.same_attributes(to, wv)) {
+          if (c.rule != kFree) return false;  // one wedge cannot go two ways
+          to = kNone;                          // kFree: it moves with its corners instead
+        }
         found = true;
       }
     if (!found) wedge_map_.push_back({wu, wv});
   }
+  rehome_.clear();
   auto mapped = [&](uint32_t w) -> uint32_t {
     for (auto& [from, to] : wedge_map_)
-      if (from == w) return to;
-    return kNone;
+      if (from == w && to != kNone) return to;
+    if (c.rule != kFree) return kNone;
+    if (std::find(rehome_.begin(), rehome_.end(), w) == rehome_.end()) rehome_.push_back(w);
+    return w;
   };
 
   if (c.rule == kGeneral) interpolate_attributes(c);
@@ -526,9 +540,16 @@ void Decimator::perform(const Candidate& c, int stage) {
     uint32_t to = kNone;
     for (auto& [from, dst] : wedge_map_)
       if (from == w) to = dst;
+    if (to == kNone) continue;  // rehomed: the corner keeps its wedge, the wedge moves to v
     r.corner_changes.push_back({t * 3 + uint32_t(k), w});
     mesh_.triangles[t][k] = to;
   }
+  rec.moves_begin = uint32_t(r.wedge_moves.size());
+  for (uint32_t w : rehome_) {
+    r.wedge_moves.push_back({w, mesh_.wedge_position[w]});
+    mesh_.wedge_position[w] = v;
+  }
+  rec.moves_end = uint32_t(r.wedge_moves.size());
   if (new_attr_wedge_ != kNone) {
     uint32_t w = new_attr_wedge_;
     r.wedge_changes.push_back({w, uint32_t(r.old_attributes.size() / std::max<size_t>(attr_stride_, 1))});
@@ -567,6 +588,7 @@ void Decimator::perform(const Candidate& c, int stage) {
       l.erase(std::remove(l.begin(), l.end(), ef[i]), l.end());
     }
   kind_[u] = kLocked;
+  if (c.rule == kFree && kind_[v] == kInterior) kind_[v] = kSeam;  // v now carries u's seam
 
   if (opt_.paper) {
     // memoryless: the quadrics of v and its ring come from the current faces
@@ -686,18 +708,20 @@ Status Decimator::run(DecimateResult* out) {
 
   std::vector<Stage> stages;
   if (opt_.paper) {
-    stages.push_back({opt_.alpha, opt_.epsilon, false});
+    stages.push_back({opt_.alpha, opt_.epsilon, false, false, opt_.max_normal_angle_deg});
   } else {
-    stages.push_back({opt_.alpha, opt_.epsilon, false});
-    stages.push_back({kInf, opt_.epsilon, false});
-    stages.push_back({kInf, std::max(opt_.epsilon, 1.0), false});
-    stages.push_back({kInf, std::max(opt_.epsilon, 1.0), true});
+    const double a = opt_.max_normal_angle_deg;
+    stages.push_back({opt_.alpha, opt_.epsilon, false, false, a});
+    stages.push_back({kInf, opt_.epsilon, false, false, a});
+    stages.push_back({kInf, std::max(opt_.epsilon, 1.0), false, false, a});
+    stages.push_back({kInf, std::max(opt_.epsilon, 1.0), true, false, a});
+    stages.push_back({kInf, 2.0, true, true, std::max(a, 135.0)});
   }
 
   // E*_shape: the largest E_shape over the input's edges, under the most permissive stage
   {
     max_shape_ = kInf;
-    Stage all{kInf, 2.0, !opt_.paper};
+    Stage all{kInf, 2.0, !opt_.paper, false, opt_.max_normal_angle_deg};
     push_all(all);
     double m = 0;
     // costs are lambda * shape + ..., so recompute shapes directly
@@ -717,6 +741,7 @@ Status Decimator::run(DecimateResult* out) {
   out->stop = StopReason::kTargetReached;
   for (size_t s = 0; s < stages.size() && faces_ > opt_.target_faces; ++s) {
     const Stage& st = stages[s];
+    cos_max_angle_ = std::cos(st.normal_angle_deg * M_PI / 180.0);
     push_all(st);
     while (faces_ > opt_.target_faces && !heap_.empty()) {
       HeapEntry e = heap_.top();
@@ -814,6 +839,7 @@ Mesh undo_collapses(const DecimateResult& r, size_t count) {
   for (size_t i = 0; i < count; ++i) {
     const Collapse& c = r.collapses[r.collapses.size() - 1 - i];
     m.positions[c.kept] = c.kept_before;
+    for (uint32_t j = c.moves_end; j-- > c.moves_begin;) m.wedge_position[r.wedge_moves[j].wedge] = r.wedge_moves[j].old_position;
     for (uint32_t j = c.wedges_end; j-- > c.wedges_begin;) {
       const WedgeChange& wc = r.wedge_changes[j];
       const float* a = &r.old_attributes[size_t(wc.old_slot) * stride];

@@ -38,7 +38,12 @@
 //   stage 2  epsilon 1.0 (seams bent up to 90 degrees may shorten)
 //   stage 3  an interior vertex may collapse onto a seam vertex (keeping the seam's wedges)
 //            when that neither flips nor stretches the texture by more than 4x
-// and the result reports the stage reached.
+//   stage 4  any vertex but a non-manifold one may collapse onto a neighbour that stays in
+//            place; wedges no edge face carries over move with their corners (the seam changes
+//            shape, still without flipped or identical-UV triangles) and face normals may turn
+//            by up to 135 degrees (boxes and other low-poly parts can then lose corners)
+// and the result reports the stage reached. Collapsing onto a non-manifold vertex, which does
+// not move, is allowed from stage 3 (interior) or along a seam.
 #pragma once
 
 #include <cstdint>
@@ -77,6 +82,7 @@ struct Collapse {
   uint32_t removed_triangles[2];  // 0xffffffff when only one
   uint32_t corners_begin, corners_end;  // range in DecimateResult::corner_changes
   uint32_t wedges_begin, wedges_end;    // range in DecimateResult::wedge_changes
+  uint32_t moves_begin, moves_end;      // range in DecimateResult::wedge_moves
   float error;                 // sqrt(E_shape): placement distance / bounding-box diagonal
   uint8_t stage;               // relaxation stage that allowed it (0 in paper mode)
 };
@@ -91,6 +97,11 @@ struct WedgeChange {
   uint32_t old_slot;    // index into DecimateResult::old_attributes (one row per change)
 };
 
+struct WedgeMove {
+  uint32_t wedge;        // a wedge of u that now sits at v (stage 4 only)
+  uint32_t old_position;
+};
+
 struct DecimateResult {
   Asset asset;                  // the decimated asset, compacted (materials etc. unchanged)
   size_t faces_in = 0, faces_out = 0, target = 0;
@@ -100,10 +111,14 @@ struct DecimateResult {
   size_t seam_edges_in = 0, seam_edges_out = 0;
 
   // The collapse log, in order, against the input mesh's numbering; `final_mesh` is the input
-  // mesh after all collapses, uncompacted (dead triangles have corners 0xffffffff).
+  // mesh after all collapses, uncompacted (dead triangles have corners 0xffffffff). Where parts
+  // overlapped at non-manifold edges they were separated first
+  // (separate_parts_at_nonmanifold_edges): then positions and wedges past the input's counts
+  // exist, and some corners name those copies.
   std::vector<Collapse> collapses;
   std::vector<CornerChange> corner_changes;
   std::vector<WedgeChange> wedge_changes;
+  std::vector<WedgeMove> wedge_moves;
   std::vector<float> old_attributes;  // rows of (2 * uv sets + 3 if normals + 4 if colours)
   Mesh final_mesh;
 };

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <numeric>
+#include <unordered_map>
 
 namespace veneer::core {
 namespace {
@@ -124,6 +125,62 @@ MeshCensus census(const Mesh& mesh) {
     for (uint32_t w : t) used[mesh.wedge_position[w]] = 1;
   c.unused_positions = size_t(std::count(used.begin(), used.end(), 0));
   return c;
+}
+
+}  // namespace veneer::core
+
+namespace veneer::core {
+
+size_t separate_parts_at_nonmanifold_edges(Mesh& m) {
+  std::vector<char> marked(m.positions.size(), 0);
+  bool any = false;
+  for (const MeshEdge& e : mesh_edges(m))
+    if (e.kind == EdgeKind::kNonManifold) marked[e.a] = marked[e.b] = 1, any = true;
+  if (!any) return 0;
+  // the lowest part at a position keeps it; every other part gets a copy
+  const uint32_t none = 0xffffffffu;
+  std::vector<uint32_t> keeper(m.positions.size(), none);
+  for (size_t t = 0; t < m.triangles.size(); ++t)
+    for (uint32_t w : m.triangles[t]) {
+      uint32_t p = m.wedge_position[w];
+      if (marked[p]) keeper[p] = std::min(keeper[p], m.triangle_part[t]);
+    }
+  std::unordered_map<uint64_t, uint32_t> wedge_copy;  // (wedge << 32 | part) -> new wedge
+  auto find = [](std::vector<std::pair<uint64_t, uint32_t>>& v, uint64_t key) -> uint32_t* {
+    for (auto& [k, val] : v)
+      if (k == key) return &val;
+    return nullptr;
+  };
+  size_t added = 0;
+  std::vector<std::vector<std::pair<uint64_t, uint32_t>>> pos_by(m.positions.size());
+  for (size_t t = 0; t < m.triangles.size(); ++t) {
+    uint32_t part = m.triangle_part[t];
+    for (uint32_t& w : m.triangles[t]) {
+      uint32_t p = m.wedge_position[w];
+      if (!marked[p] || part == keeper[p]) continue;
+      auto& local = pos_by[p];
+      uint32_t* np = find(local, part);
+      if (!np) {
+        local.push_back({part, uint32_t(m.positions.size())});
+        m.positions.push_back(m.positions[p]);
+        ++added;
+        np = &local.back().second;
+      }
+      uint64_t wkey = (uint64_t(w) << 32) | part;
+      auto it = wedge_copy.find(wkey);
+      uint32_t* nw = it == wedge_copy.end() ? nullptr : &it->second;
+      if (!nw) {
+        uint32_t id = uint32_t(m.wedge_position.size());
+        m.wedge_position.push_back(*np);
+        for (auto& set : m.uv) set.push_back(set[w]);
+        if (!m.normal.empty()) m.normal.push_back(m.normal[w]);
+        if (!m.color.empty()) m.color.push_back(m.color[w]);
+        nw = &wedge_copy.emplace(wkey, id).first->second;
+      }
+      w = *nw;
+    }
+  }
+  return added;
 }
 
 }  // namespace veneer::core

@@ -47,3 +47,13 @@ struct MeshCensus {
 MeshCensus census(const Mesh& mesh);
 
 }  // namespace veneer::core
+
+namespace veneer::core {
+
+// Where a non-manifold edge comes from parts that overlap (a two-sided card made of two
+// coincident primitives, welded by the importer), gives each part its own copy of the shared
+// positions (and wedges), so each part is a manifold sheet again. Positions and wedges are
+// appended; existing ids stay. Returns the number of positions added.
+size_t separate_parts_at_nonmanifold_edges(Mesh& mesh);
+
+}  // namespace veneer::core

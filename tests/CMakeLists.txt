@@ -19,6 +19,7 @@ add_executable(core_tests
   core/bad_input_test.cpp
   core/link_guard_test.cpp
   core/render_test.cpp
+  core/decimate_test.cpp
 )
 target_link_libraries(core_tests PRIVATE veneer_test_support veneer_warnings
   TinyGLTF::TinyGLTF draco::draco PkgConfig::STB GTest::gtest_main ${CMAKE_DL_LIBS})

@@ -1,0 +1,315 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/decimate.h"
+#include "core/io/import.h"
+#include "core/mesh_query.h"
+#include "tests/core/test_paths.h"
+#include "tests/support/mesh_factory.h"
+
+namespace veneer {
+namespace {
+
+using core::Asset;
+using core::DecimateOptions;
+
+// n x n grid whose triangles in chart B take UVs shifted by (0.5, 0): the chart border is a
+// UV seam. `straight`: chart B is x >= n/2 (a straight seam); otherwise the cells with
+// i + j >= n (a staircase seam that turns 90 degrees at every vertex).
+Asset seamed_grid(int n, bool straight) {
+  Asset a = test::make_grid(n);
+  core::Mesh& m = a.mesh;
+  core::Mesh out = m;
+  out.triangles.clear();
+  out.triangle_material.clear();
+  out.triangle_part.clear();
+  std::vector<uint32_t> shifted(m.wedge_count(), 0xffffffffu);
+  for (size_t t = 0; t < m.triangles.size(); ++t) {
+    int cell = int(t / 2), i = cell % n, j = cell / n;
+    bool b = straight ? (i >= n / 2) : (i + j >= n);
+    core::Tri tri = m.triangles[t];
+    if (b)
+      for (auto& w : tri) {
+        if (shifted[w] == 0xffffffffu) {
+          shifted[w] = uint32_t(out.wedge_position.size());
+          out.wedge_position.push_back(m.wedge_position[w]);
+          out.uv[0].push_back({m.uv[0][w][0] + 0.5f, m.uv[0][w][1]});
+          out.normal.push_back(m.normal[w]);
+        }
+        w = shifted[w];
+      }
+    out.triangles.push_back(tri);
+    out.triangle_material.push_back(0);
+    out.triangle_part.push_back(0);
+  }
+  a.mesh = out;
+  core::weld(a.mesh, 0);
+  return a;
+}
+
+size_t uv_seam_vertices(const core::Mesh& m) {
+  auto s = core::seam_vertices(m);
+  return size_t(std::count(s.begin(), s.end(), true));
+}
+
+core::DecimateResult run(const Asset& a, size_t target, bool paper, DecimateOptions o = {}) {
+  o.target_faces = target;
+  o.paper = paper;
+  auto r = core::decimate(a, o);
+  EXPECT_TRUE(r.is_ok()) << r.status().to_string();
+  return std::move(r).value();
+}
+
+// the wedge-level seam flags of the input, plus its border vertices
+std::vector<bool> seam_or_border(const core::Mesh& m) {
+  std::vector<bool> s = core::seam_vertices(m);
+  for (const auto& e : core::mesh_edges(m))
+    if (e.kind != core::EdgeKind::kInterior) s[e.a] = s[e.b] = true;
+  return s;
+}
+
+TEST(Decimate, StraightSeamCollapsesAndFoldedSeamDoesNot) {
+  Asset straight = seamed_grid(12, true), folded = seamed_grid(12, false);
+  size_t s0 = uv_seam_vertices(straight.mesh), f0 = uv_seam_vertices(folded.mesh);
+  ASSERT_EQ(s0, 13u);
+  ASSERT_GT(f0, 20u);
+  auto rs = run(straight, 60, true);
+  auto rf = run(folded, 60, true);
+  EXPECT_LT(uv_seam_vertices(rs.asset.mesh), s0) << "a straight seam shortens (E_seam = 0)";
+  EXPECT_EQ(uv_seam_vertices(rf.asset.mesh), f0) << "a 90-degree seam stays (E_seam = 1 > epsilon)";
+}
+
+TEST(Decimate, PaperModeNeverCollapsesOneSeamVertexEdgesDefaultModeMay) {
+  Asset a = seamed_grid(12, false);
+  std::vector<bool> seam = seam_or_border(a.mesh);
+  auto paper = run(a, 20, true);
+  for (const auto& c : paper.collapses) EXPECT_EQ(seam[c.removed], seam[c.kept]) << "collapse " << c.removed << "->" << c.kept;
+  auto def = run(a, 4, false);
+  bool mixed = false;
+  for (const auto& c : def.collapses) mixed |= !seam[c.removed] && seam[c.kept];
+  EXPECT_TRUE(mixed) << "default mode's last stage collapses interior vertices onto seams";
+  EXPECT_LT(def.faces_out, paper.faces_out);
+  EXPECT_GE(def.stage_reached, 3);
+}
+
+TEST(Decimate, PaperModeReportsWhenThresholdsStopIt) {
+  Asset a = seamed_grid(12, false);
+  auto paper = run(a, 4, true);
+  EXPECT_GT(paper.faces_out, 4u);
+  EXPECT_EQ(paper.stop, core::StopReason::kThresholds);
+}
+
+TEST(Decimate, MirroredUvEdgeNeverCollapses) {
+  // u = |x - 1/2|: the texture is mirrored at the middle column, so the vertices left and right
+  // of it share texture coordinates
+  Asset a = test::make_grid(10);
+  for (size_t w = 0; w < a.mesh.wedge_count(); ++w) {
+    float x = a.mesh.positions[a.mesh.wedge_position[w]][0];
+    a.mesh.uv[0][w][0] = std::fabs(x - 0.5f);
+  }
+  auto identical = [](const core::Mesh& m, size_t t) {
+    const auto& tri = m.triangles[t];
+    auto uv = [&](int k) { return m.uv[0][tri[k]]; };
+    return uv(0) == uv(1) || uv(1) == uv(2) || uv(0) == uv(2);
+  };
+  for (size_t t = 0; t < a.mesh.triangle_count(); ++t) ASSERT_FALSE(identical(a.mesh, t));
+  for (bool paper : {true, false}) {
+    auto r = run(a, 8, paper);
+    EXPECT_LT(r.faces_out, a.mesh.triangle_count());
+    for (size_t t = 0; t < r.asset.mesh.triangle_count(); ++t)
+      EXPECT_FALSE(identical(r.asset.mesh, t)) << "triangle " << t << (paper ? " (paper)" : " (default)");
+  }
+}
+
+// largest distance from the input's vertices to the output surface, by brute force
+double max_distance(const core::Mesh& from, const core::Mesh& to) {
+  double worst = 0;
+  for (const auto& p : from.positions) {
+    double best = 1e30;
+    for (const auto& t : to.triangles) {
+      const auto& a = to.positions[to.wedge_position[t[0]]];
+      const auto& b = to.positions[to.wedge_position[t[1]]];
+      const auto& c = to.positions[to.wedge_position[t[2]]];
+      // distance to the triangle's plane when the projection falls inside, else to its edges
+      double ab[3], ac[3], ap[3], n[3];
+      for (int k = 0; k < 3; ++k) ab[k] = b[k] - a[k], ac[k] = c[k] - a[k], ap[k] = p[k] - a[k];
+      n[0] = ab[1] * ac[2] - ab[2] * ac[1];
+      n[1] = ab[2] * ac[0] - ab[0] * ac[2];
+      n[2] = ab[0] * ac[1] - ab[1] * ac[0];
+      double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+      if (nl == 0) continue;
+      double d = (ap[0] * n[0] + ap[1] * n[1] + ap[2] * n[2]) / nl;
+      double q[3] = {p[0] - d * n[0] / nl, p[1] - d * n[1] / nl, p[2] - d * n[2] / nl};
+      auto inside = [&](const core::Vec3& u, const core::Vec3& v) {
+        double e[3] = {v[0] - u[0], v[1] - u[1], v[2] - u[2]}, r[3] = {q[0] - u[0], q[1] - u[1], q[2] - u[2]};
+        double c0 = e[1] * r[2] - e[2] * r[1], c1 = e[2] * r[0] - e[0] * r[2], c2 = e[0] * r[1] - e[1] * r[0];
+        return c0 * n[0] + c1 * n[1] + c2 * n[2] >= 0;
+      };
+      double dist;
+      if (inside(a, b) && inside(b, c) && inside(c, a)) {
+        dist = std::fabs(d);
+      } else {
+        dist = 1e30;
+        const core::Vec3* vs[3] = {&a, &b, &c};
+        for (int k = 0; k < 3; ++k) {
+          const auto& u = *vs[k];
+          const auto& v = *vs[(k + 1) % 3];
+          double e[3] = {v[0] - u[0], v[1] - u[1], v[2] - u[2]}, r[3] = {p[0] - u[0], p[1] - u[1], p[2] - u[2]};
+          double ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
+          double s = ee > 0 ? std::clamp((r[0] * e[0] + r[1] * e[1] + r[2] * e[2]) / ee, 0.0, 1.0) : 0.0;
+          double x = r[0] - s * e[0], y = r[1] - s * e[1], z = r[2] - s * e[2];
+          dist = std::min(dist, std::sqrt(x * x + y * y + z * z));
+        }
+      }
+      best = std::min(best, dist);
+    }
+    worst = std::max(worst, best);
+  }
+  return worst;
+}
+
+TEST(Decimate, AreaWeightBeatsUniformWeightOnSliverHeavyModel) {
+  // a bumpy height field on a grid whose columns are squeezed into slivers on one side: with
+  // w = 1 the many thin faces outvote the few large ones
+  const int n = 24;
+  Asset a = test::make_grid(n);
+  for (auto& p : a.mesh.positions) {
+    double x = p[0];
+    p[0] = float(x < 0.5 ? x * 0.1 : 0.05 + (x - 0.5) * 1.9);
+    p[2] = float(0.08 * std::sin(6.0 * p[0]) * std::cos(5.0 * p[1]));
+  }
+  DecimateOptions area, uniform;
+  uniform.weight = DecimateOptions::Weight::kUniform;
+  auto ra = run(a, 120, true, area);
+  auto ru = run(a, 120, true, uniform);
+  ASSERT_EQ(ra.faces_out, ru.faces_out);
+  double ea = max_distance(a.mesh, ra.asset.mesh), eu = max_distance(a.mesh, ru.asset.mesh);
+  EXPECT_LT(ea, eu) << "area " << ea << " uniform " << eu;
+}
+
+TEST(Decimate, UndoLogRestoresTheInputExactly) {
+  for (Asset a : {test::make_grid(6), seamed_grid(10, true), seamed_grid(10, false)}) {
+    core::weld(a.mesh, 0);
+    auto r = run(a, 4, false);
+    ASSERT_GT(r.collapses.size(), 0u);
+    core::Mesh back = core::undo_collapses(r, r.collapses.size());
+    EXPECT_EQ(back.triangles, a.mesh.triangles);
+    EXPECT_EQ(back.positions, a.mesh.positions);
+    EXPECT_EQ(back.uv, a.mesh.uv);
+    EXPECT_EQ(back.normal, a.mesh.normal);
+    EXPECT_EQ(back.wedge_position, a.mesh.wedge_position);
+  }
+}
+
+TEST(Decimate, TinyPartsAreNotDeleted) {
+  // a tetrahedron (closed, cannot lose a vertex) beside a big grid: it survives any target
+  Asset a = test::make_grid(8);
+  core::Asset t = test::make_tetrahedron();
+  core::Mesh& m = a.mesh;
+  uint32_t p0 = uint32_t(m.positions.size()), w0 = uint32_t(m.wedge_count());
+  for (auto p : t.mesh.positions) m.positions.push_back({p[0] * 0.01f + 3, p[1] * 0.01f, p[2] * 0.01f});
+  for (uint32_t w = 0; w < 4; ++w) {
+    m.wedge_position.push_back(p0 + w);
+    m.uv[0].push_back({0.9f, 0.1f * float(w)});
+    m.normal.push_back({0, 0, 1});
+  }
+  for (auto tri : t.mesh.triangles) {
+    for (auto& w : tri) w += w0;
+    m.triangles.push_back(tri);
+    m.triangle_material.push_back(0);
+    m.triangle_part.push_back(1);
+  }
+  a.parts.push_back(core::Part{"tiny", 1, 1, 0, nullptr});
+  auto r = run(a, 0, false);
+  size_t tiny = std::count(r.asset.mesh.triangle_part.begin(), r.asset.mesh.triangle_part.end(), 1u);
+  EXPECT_EQ(tiny, 4u);
+  EXPECT_GT(r.asset.mesh.triangle_count(), 4u);
+}
+
+TEST(Decimate, InvalidMeshIsRefused) {
+  Asset a = test::make_cube();
+  a.mesh.triangles[3][1] = 1000;
+  auto r = core::decimate(a, DecimateOptions{});
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidInput);
+}
+
+// ---- the furniture set -------------------------------------------------------------------------
+
+struct Furniture {
+  const char* path;  // in tests/data (bundled) or the shared set
+  bool bundled;
+  double floor = 0;  // a known lowest ratio, where topology stops it (see the test)
+};
+
+const Furniture kFurniture[] = {
+    {"models/sofa_03/sofa_03_1k.gltf", true},
+    {"models/painted_wooden_stool/painted_wooden_stool_1k.gltf", true},
+    {"GlamVelvetSofa/glTF-Binary/GlamVelvetSofa.glb", false},
+    {"SheenChair/glTF/SheenChair.gltf", false},
+    // 78 components, most of them thin closed tubes: below ~12% every remaining collapse
+    // would change topology (link condition), so 10% is out of reach without tearing
+    {"WickerChair/glTF-Binary/WickerChair.glb", false, 0.125},
+    {"wooden_bookshelf_worn/wooden_bookshelf_worn_1k.gltf", false},
+    {"painted_wooden_cabinet/painted_wooden_cabinet_1k.gltf", false},
+};
+
+class FurnitureDecimation : public ::testing::TestWithParam<Furniture> {};
+
+TEST_P(FurnitureDecimation, ReachesHalfFifthAndTenthWithoutUvFlipsOrIdenticalUvs) {
+  std::string path = (GetParam().bundled ? test::data_dir() : test::shared_dir()) + "/" + GetParam().path;
+  if (!test::exists(path)) GTEST_SKIP() << "not present: " << path;
+  auto in = core::import_file(path);
+  ASSERT_TRUE(in.is_ok()) << in.status().to_string();
+  const core::Mesh& m0 = in->mesh;
+  for (double ratio : {0.5, 0.2, 0.1}) {
+    size_t target = size_t(std::llround(ratio * double(m0.triangle_count())));
+    auto r = run(*in, target, false);
+    if (ratio >= GetParam().floor) {
+      EXPECT_LE(r.faces_out, target) << "ratio " << ratio << ": " << core::stop_reason_name(r.stop);
+    } else {
+      EXPECT_EQ(r.stop, core::StopReason::kNoLegalCollapse);
+      EXPECT_LE(r.faces_out, size_t(GetParam().floor * double(m0.triangle_count())));
+    }
+    // triangle ids persist through decimation: compare every survivor with itself in the input
+    const core::Mesh& m1 = r.final_mesh;
+    size_t flips = 0, identical = 0;
+    for (size_t t = 0; t < m1.triangles.size(); ++t) {
+      if (m1.triangles[t][0] == 0xffffffffu) continue;
+      for (size_t s = 0; s < m0.uv.size(); ++s) {
+        auto area = [&](const core::Mesh& m) {
+          const auto& a = m.uv[s][m.triangles[t][0]];
+          const auto& b = m.uv[s][m.triangles[t][1]];
+          const auto& c = m.uv[s][m.triangles[t][2]];
+          return (double(b[0]) - a[0]) * (double(c[1]) - a[1]) - (double(b[1]) - a[1]) * (double(c[0]) - a[0]);
+        };
+        double a0 = area(m0), a1 = area(m1);
+        if (a0 != 0 && (a1 == 0 || (a0 > 0) != (a1 > 0))) ++flips;
+      }
+      auto same = [&](const core::Mesh& m) {
+        const auto& tri = m.triangles[t];
+        return m.uv[0][tri[0]] == m.uv[0][tri[1]] || m.uv[0][tri[1]] == m.uv[0][tri[2]] || m.uv[0][tri[0]] == m.uv[0][tri[2]];
+      };
+      if (!m0.uv.empty() && same(m1) && !same(m0)) ++identical;
+    }
+    EXPECT_EQ(flips, 0u) << "ratio " << ratio;
+    EXPECT_EQ(identical, 0u) << "ratio " << ratio;
+    // the undo log takes the result back to the input
+    core::Mesh back = core::undo_collapses(r, r.collapses.size());
+    EXPECT_TRUE(test::canonical_triangles(back) == test::canonical_triangles(m0))
+        << "undo log does not restore the input at ratio " << ratio;
+  }
+}
+
+std::string furniture_name(const ::testing::TestParamInfo<Furniture>& info) {
+  std::string s = info.param.path;
+  std::string out;
+  s = s.substr(s.find_last_of('/') + 1);
+  for (char c : s) out += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+  return out;
+}
+
+INSTANTIATE_TEST_SUITE_P(Set, FurnitureDecimation, ::testing::ValuesIn(kFurniture), furniture_name);
+
+}  // namespace
+}  // namespace veneer
