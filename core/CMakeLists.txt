@@ -10,6 +10,8 @@ add_library(veneer_core STATIC
   io/obj_export.cpp
   io/image_info.cpp
   decimate.cpp
+  progressive.cpp
+  refine.cpp
   render/raster.cpp
   render/eval.cpp
 )

@@ -252,7 +252,7 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
     V3 pu = v3(mesh_.positions[u]);
     V3 e0 = v3(mesh_.positions[v]) - pu, e1 = v3(mesh_.positions[x]) - pu;
     double l = length(e0) * length(e1);
-    seam = l > 0 ? 1.0 + dot(e0, e1) / l : 2.0;
+    seam = l > 0 ? std::clamp(1.0 + dot(e0, e1) / l, 0.0, 2.0) : 2.0;
     if (seam > st.epsilon) return Candidate{};
   }
   Quadric q = quadric_[u];
@@ -749,7 +749,7 @@ Status Decimator::run(DecimateResult* out) {
       if (vtris_[e.a].empty() || vtris_[e.b].empty()) continue;
       Candidate c = evaluate(e.a, e.b, st);
       if (!(c.cost < kInf)) continue;
-      if (c.cost > e.cost * (1 + 1e-9) + 1e-300) {
+      if (c.cost > e.cost + 1e-9 * std::fabs(e.cost) + 1e-300) {
         heap_.push({c.cost, e.a, e.b});  // its cost went up since it was queued
         continue;
       }

@@ -20,6 +20,7 @@ add_executable(core_tests
   core/link_guard_test.cpp
   core/render_test.cpp
   core/decimate_test.cpp
+  core/progressive_test.cpp
 )
 target_link_libraries(core_tests PRIVATE veneer_test_support veneer_warnings
   TinyGLTF::TinyGLTF draco::draco PkgConfig::STB GTest::gtest_main ${CMAKE_DL_LIBS})

@@ -6,3 +6,15 @@ target_link_libraries(openmesh_peer PRIVATE veneer_core veneer_warnings OpenMesh
 
 add_executable(ply_bridge ply_bridge.cpp)
 target_link_libraries(ply_bridge PRIVATE veneer_core veneer_warnings PkgConfig::STB)
+
+# bench_decimate: speed and peak heap of core::decimate next to meshopt_simplify and OpenMesh's
+# DecimaterT + ModQuadricT (a bench binary, not a test; writes docs/bench/decimate.md)
+find_package(meshoptimizer REQUIRED CONFIG)
+add_executable(bench_decimate decimate_bench.cpp)
+target_link_libraries(bench_decimate PRIVATE veneer_core veneer_warnings meshoptimizer::meshoptimizer
+  OpenMeshTools OpenMeshCore)
+target_compile_options(bench_decimate PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)  # OpenMesh PropertyT
+target_compile_definitions(bench_decimate PRIVATE
+  VENEER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  VENEER_SHARED_MODELS_DIR="${VENEER_SHARED_MODELS}"
+  VENEER_VERSION="${PROJECT_VERSION}")

@@ -1,0 +1,58 @@
+// The reference client: refines and coarsens a render-ready mesh by vertex splits
+// (core/progressive.h), the way a GPU client holds it.
+//
+// RenderMesh is one interleaved vertex buffer (one vertex per wedge: x y z, then the attribute
+// row) and one index buffer (3 per triangle). refine() appends new wedges and triangles at the
+// end and rewrites existing entries in place; coarsen() undoes the last splits it applied and
+// truncates. Each costs time proportional to what changes: no OpenMesh, no adjacency rebuilt.
+// The client keeps, per position, the list of its wedges (so a moving position updates every
+// vertex that carries it) and an undo log of what each split overwrote.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/progressive.h"
+#include "core/status.h"
+
+namespace veneer::core {
+
+struct RenderMesh {
+  size_t stride = 0;                       // floats per vertex: 3 + attribute_stride
+  std::vector<float> vertices;             // wedges, interleaved
+  std::vector<uint32_t> indices;           // triangles
+  std::vector<uint32_t> triangle_material, triangle_part;
+  size_t positions = 0;                    // positions known so far
+  size_t splits_applied = 0;
+
+  // client bookkeeping
+  std::vector<uint32_t> wedge_position;
+  std::vector<uint32_t> first_wedge;       // per position, head of its wedge list
+  std::vector<uint32_t> next_wedge;        // per wedge, next wedge at the same position
+  std::vector<Vec3> position_values;
+
+  // undo log: per applied split, where its overwritten values start
+  struct Undo {
+    Vec3 vertex_position;
+    uint32_t corners_begin, updates_begin;
+  };
+  std::vector<Undo> undo;
+  std::vector<uint32_t> undo_corners;   // old wedge of each moved corner
+  std::vector<float> undo_attributes;   // old rows of updated wedges
+};
+
+// The base mesh of `pm` as a render mesh (0 splits applied).
+RenderMesh render_base(const ProgressiveMesh& pm);
+
+// Applies splits [mesh.splits_applied, mesh.splits_applied + count) of `pm`.
+// Errors: kInvalidInput when a split names an index past the current counts (a corrupt record;
+// nothing of that split is applied), kNotFound when count runs past the end.
+Status refine(RenderMesh& mesh, const ProgressiveMesh& pm, size_t count);
+
+// Undoes the last `count` splits applied (at most splits_applied).
+void coarsen(RenderMesh& mesh, const ProgressiveMesh& pm, size_t count);
+
+// The render mesh as a plain Mesh (wedges = vertices), for export and comparison.
+Mesh to_mesh(const RenderMesh& mesh, const ProgressiveMesh& pm);
+
+}  // namespace veneer::core

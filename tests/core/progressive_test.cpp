@@ -1,0 +1,154 @@
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "core/decimate.h"
+#include "core/io/export.h"
+#include "core/io/import.h"
+#include "core/progressive.h"
+#include "core/refine.h"
+#include "tests/core/test_paths.h"
+#include "tests/support/mesh_factory.h"
+
+namespace veneer {
+namespace {
+
+using core::Asset;
+
+// inputs: procedural meshes and every shared model present
+std::vector<std::pair<std::string, Asset>> inputs() {
+  std::vector<std::pair<std::string, Asset>> out;
+  Asset grid = test::make_grid(12);
+  out.push_back({"grid", grid});
+  Asset cube = test::make_cube();
+  core::weld(cube.mesh, 0);
+  out.push_back({"cube", cube});
+  // a bumpy grid with a second material on one half
+  Asset bumpy = test::make_grid(16);
+  bumpy.materials.push_back(bumpy.materials[0]);
+  for (size_t t = 0; t < bumpy.mesh.triangle_count(); ++t)
+    if (t % 32 < 16) bumpy.mesh.triangle_material[t] = 1;
+  for (auto& p : bumpy.mesh.positions) p[2] = 0.05f * std::sin(9 * p[0]) * std::cos(7 * p[1]);
+  out.push_back({"bumpy", bumpy});
+  for (const char* rel : {"models/sofa_03/sofa_03_1k.gltf", "models/painted_wooden_stool/painted_wooden_stool_1k.gltf"}) {
+    auto a = core::import_file(test::data_dir() + "/" + rel);
+    if (a.is_ok()) out.push_back({rel, std::move(a).value()});
+  }
+  for (const char* rel : test::kSharedModels) {
+    std::string p = test::shared_dir() + "/" + rel;
+    if (!test::exists(p) || std::string(rel).find("spot/") == 0) continue;
+    if (std::string(rel).find("SheenCloth") != std::string::npos || std::string(rel).find("ToyCar") != std::string::npos)
+      continue;  // the largest two are covered by the bench
+    auto a = core::import_file(p);
+    if (a.is_ok()) out.push_back({rel, std::move(a).value()});
+  }
+  return out;
+}
+
+core::DecimateResult decimate_to_base(const Asset& a) {
+  core::DecimateOptions o;
+  o.target_faces = 0;
+  auto r = core::decimate(a, o);
+  EXPECT_TRUE(r.is_ok()) << r.status().to_string();
+  return std::move(r).value();
+}
+
+TEST(Progressive, BasePlusAllSplitsIsTheInputAndPrefixesAreTheDecimatorsMeshes) {
+  for (auto& [name, a] : inputs()) {
+    SCOPED_TRACE(name);
+    core::DecimateResult r = decimate_to_base(a);
+    core::ProgressiveMesh pm = core::progressive_from(a, r);
+    ASSERT_EQ(pm.splits.size(), r.collapses.size());
+    EXPECT_EQ(pm.base.mesh.triangle_count(), r.faces_out);
+    Asset full = core::level(pm, pm.splits.size());
+    EXPECT_EQ(full.mesh.triangle_count(), a.mesh.triangle_count());
+    EXPECT_TRUE(test::canonical_triangles(full.mesh) == test::canonical_triangles(a.mesh)) << "full level differs from the input";
+    // snapshots: base + first k splits == the decimator with k collapses left to undo
+    const size_t n = pm.splits.size();
+    for (size_t k : {size_t(0), n / 7, n / 3, n / 2, n - n / 5}) {
+      core::Mesh snap = core::undo_collapses(r, k);
+      Asset lvl = core::level(pm, k);
+      EXPECT_TRUE(test::canonical_triangles(lvl.mesh) == test::canonical_triangles(core::compact(snap))) << "k = " << k;
+      EXPECT_EQ(lvl.mesh.triangle_count(), pm.faces_at(k));
+    }
+    // errors are non-increasing along the sequence
+    for (size_t i = 1; i < n; ++i) ASSERT_LE(pm.splits[i].error, pm.splits[i - 1].error) << "split " << i;
+  }
+}
+
+TEST(Progressive, RefineThenCoarsenRestoresIdenticalBuffersAndStepSizeDoesNotMatter) {
+  for (auto& [name, a] : inputs()) {
+    SCOPED_TRACE(name);
+    core::ProgressiveMesh pm = core::progressive_from(a, decimate_to_base(a));
+    const size_t n = pm.splits.size();
+    core::RenderMesh one = core::render_base(pm), many = core::render_base(pm);
+    const auto base_vertices = one.vertices;
+    const auto base_indices = one.indices;
+    ASSERT_TRUE(core::refine(one, pm, n).is_ok());
+    std::mt19937 rng(7);
+    while (many.splits_applied < n) {
+      size_t step = std::min<size_t>(n - many.splits_applied, 1 + rng() % 9);
+      ASSERT_TRUE(core::refine(many, pm, step).is_ok());
+    }
+    EXPECT_EQ(one.vertices, many.vertices);
+    EXPECT_EQ(one.indices, many.indices);
+    // coarsen part way, refine again: same buffers
+    const auto full_vertices = one.vertices;
+    const auto full_indices = one.indices;
+    core::coarsen(one, pm, n / 2);
+    EXPECT_EQ(one.indices.size() / 3, pm.faces_at(n - n / 2));
+    ASSERT_TRUE(core::refine(one, pm, n / 2).is_ok());
+    EXPECT_EQ(one.vertices, full_vertices);
+    EXPECT_EQ(one.indices, full_indices);
+    core::coarsen(one, pm, n);
+    EXPECT_EQ(one.vertices, base_vertices);
+    EXPECT_EQ(one.indices, base_indices);
+    EXPECT_FALSE(core::refine(one, pm, n + 1).is_ok()) << "refining past the end is refused";
+  }
+}
+
+TEST(Progressive, EveryLevelIsValid) {
+  for (auto& [name, a] : inputs()) {
+    SCOPED_TRACE(name);
+    core::ProgressiveMesh pm = core::progressive_from(a, decimate_to_base(a));
+    ASSERT_GE(pm.levels.size(), 2u);
+    EXPECT_EQ(pm.levels.front().name, "full");
+    EXPECT_EQ(pm.levels.back().name, "base");
+    for (const core::Level& l : pm.levels) {
+      Asset lvl = core::level(pm, l.splits);
+      const core::Mesh& m = lvl.mesh;
+      EXPECT_EQ(m.triangle_count(), l.faces);
+      size_t degenerate = 0, identical = 0;
+      for (const auto& t : m.triangles) {
+        uint32_t p0 = m.wedge_position[t[0]], p1 = m.wedge_position[t[1]], p2 = m.wedge_position[t[2]];
+        if (p0 == p1 || p1 == p2 || p0 == p2) ++degenerate;
+      }
+      (void)identical;
+      EXPECT_EQ(degenerate, 0u) << l.name;
+      auto glb = core::export_glb(lvl);
+      ASSERT_TRUE(glb.is_ok()) << l.name;
+      auto back = core::import_memory(*glb, core::FileFormat::kGlb, {});
+      ASSERT_TRUE(back.is_ok()) << l.name << ": " << back.status().to_string();
+      EXPECT_EQ(back->mesh.triangle_count(), l.faces);
+    }
+  }
+}
+
+TEST(Progressive, CorruptSplitIsRefusedAndNothingOfItApplied) {
+  Asset a = test::make_grid(8);
+  core::ProgressiveMesh pm = core::progressive_from(a, decimate_to_base(a));
+  ASSERT_GT(pm.splits.size(), 2u);
+  pm.splits[1].vertex = 1u << 30;
+  core::RenderMesh m = core::render_base(pm);
+  ASSERT_TRUE(core::refine(m, pm, 1).is_ok());
+  auto vertices = m.vertices;
+  auto indices = m.indices;
+  Status st = core::refine(m, pm, 1);
+  EXPECT_EQ(st.code(), StatusCode::kInvalidInput);
+  EXPECT_EQ(m.splits_applied, 1u);
+  EXPECT_EQ(m.vertices, vertices);
+  EXPECT_EQ(m.indices, indices);
+}
+
+}  // namespace
+}  // namespace veneer
