@@ -2,21 +2,129 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 #include "cli/cli_util.h"
 #include "cli/commands.h"
 #include "core/decimate.h"
 #include "core/io/export.h"
 #include "core/io/import.h"
+#include "core/progressive.h"
+#include "core/render/eval.h"
 
 namespace veneer::cli {
 
+namespace {
+
+// --levels: one decimation down to the smallest level, recorded as vertex splits; each level is
+// a prefix of the splits, written as its own GLB.
+int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o) {
+  const size_t n = in.mesh.triangle_count();
+  struct Wanted {
+    std::string label;
+    size_t faces;
+  };
+  std::vector<Wanted> wanted;
+  std::string list = args.get_or("levels", "");
+  size_t start = 0;
+  while (start <= list.size()) {
+    size_t comma = list.find(',', start);
+    std::string item = list.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    start = comma == std::string::npos ? list.size() + 1 : comma + 1;
+    if (item.empty()) continue;
+    char* end = nullptr;
+    double v = std::strtod(item.c_str(), &end);
+    bool pct = end && *end == '%' && end[1] == '\0';
+    if (!end || end == item.c_str() || (!pct && *end != '\0') || v <= 0 || (pct && v > 100)) {
+      std::fprintf(stderr, "veneer simplify: bad level '%s' (use 50%% or a face count)\n", item.c_str());
+      return 2;
+    }
+    size_t faces = pct ? size_t(std::llround(v / 100.0 * double(n))) : size_t(v);
+    std::string label = pct ? item.substr(0, item.size() - 1) + "pct" : item;
+    wanted.push_back({label, faces});
+  }
+  if (wanted.empty()) {
+    std::fprintf(stderr, "veneer simplify: --levels needs at least one level\n");
+    return 2;
+  }
+  size_t smallest = n;
+  for (const auto& w : wanted) smallest = std::min(smallest, w.faces);
+  o.target_faces = smallest;
+  ProgressBar bar("simplify");
+  o.progress = [&](double f) {
+    bar.update(f);
+    return true;
+  };
+  auto t0 = std::chrono::steady_clock::now();
+  auto r = core::decimate(in, o);
+  bar.done();
+  if (!r.is_ok()) {
+    std::fprintf(stderr, "veneer simplify: %s: %s\n", args.positional()[0].c_str(), r.status().message().c_str());
+    return 1;
+  }
+  core::ProgressiveMesh pm = core::progressive_from(in, *r);
+  double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::string dir = args.positional()[1];
+  std::string cmd = "mkdir -p '" + dir + "'";
+  if (dir.find('\'') != std::string::npos || std::system(cmd.c_str()) != 0) {
+    std::fprintf(stderr, "veneer simplify: cannot create directory %s\n", dir.c_str());
+    return 1;
+  }
+  std::string stem = args.positional()[0];
+  stem = stem.substr(stem.find_last_of('/') + 1);
+  stem = stem.substr(0, stem.find_last_of('.'));
+  core::ExportOptions eo;
+  eo.draco = args.has("draco");
+  nlohmann::json rows = nlohmann::json::array();
+  std::printf("%s: %zu faces, one run in %.3f s, %zu splits recorded\n", args.positional()[0].c_str(), n, secs, pm.splits.size());
+  std::printf("%-8s %9s %9s %11s %10s", "level", "target", "faces", "bytes", "error");
+  if (args.has("eval")) std::printf(" %10s %10s", "RMS unlit", "RMS lit");
+  std::printf("  file\n");
+  for (const auto& w : wanted) {
+    size_t k = pm.splits_for_target(w.faces);
+    core::Asset lvl = core::level(pm, k);
+    auto glb = core::export_glb(lvl, eo);
+    if (!glb.is_ok()) {
+      std::fprintf(stderr, "veneer simplify: level %s: %s\n", w.label.c_str(), glb.status().message().c_str());
+      return 1;
+    }
+    std::string path = dir + "/" + stem + "-" + w.label + ".glb";
+    FILE* f = std::fopen(path.c_str(), "wb");
+    if (!f || std::fwrite(glb->data(), 1, glb->size(), f) != glb->size()) {
+      if (f) std::fclose(f);
+      std::fprintf(stderr, "veneer simplify: cannot write %s\n", path.c_str());
+      return 1;
+    }
+    std::fclose(f);
+    double err = k < pm.splits.size() ? pm.splits[k].error : 0.0;
+    nlohmann::json row = {{"level", w.label}, {"target", w.faces}, {"faces", lvl.mesh.triangle_count()},
+                          {"bytes", glb->size()}, {"error", err}, {"file", path}};
+    std::printf("%-8s %9zu %9zu %11zu %10.3g", w.label.c_str(), w.faces, lvl.mesh.triangle_count(), glb->size(), err);
+    if (args.has("eval")) {
+      auto e = core::evaluate(in, lvl, core::EvalOptions{});
+      if (e.is_ok() && e->summary.size() == 2) {
+        row["rms_unlit"] = e->summary[0].mean_rms;
+        row["rms_lit"] = e->summary[1].mean_rms;
+        std::printf(" %10.3f %10.3f", e->summary[0].mean_rms, e->summary[1].mean_rms);
+      }
+    }
+    std::printf("  %s\n", path.c_str());
+    rows.push_back(row);
+  }
+  if (args.has("json")) std::printf("%s\n", rows.dump(2).c_str());
+  return 0;
+}
+
+}  // namespace
+
 int run_simplify(int argc, char** argv) {
-  const std::vector<std::string> flags = {"paper", "help", "json", "draco"};
+  const std::vector<std::string> flags = {"paper", "help", "json", "draco", "eval"};
   Args args(argc, argv, flags);
-  if (args.has("help") || args.positional().size() != 2 || (!args.has("faces") && !args.has("ratio"))) {
+  if (args.has("help") || args.positional().size() != 2 ||
+      (!args.has("faces") && !args.has("ratio") && !args.has("levels"))) {
     std::fprintf(args.has("help") ? stdout : stderr,
                  "usage: veneer simplify IN OUT (--faces N | --ratio R) [options]\n"
+                 "       veneer simplify IN OUTDIR --levels 50%%,20%%,10%%,5000 [--eval] [options]\n"
                  "  texture-preserving decimation; OUT is .glb, .gltf or .obj, materials and textures untouched\n"
                  "  --faces N       target triangle count\n"
                  "  --ratio R       target as a fraction of the input's triangles (0..1)\n"
@@ -28,11 +136,13 @@ int run_simplify(int argc, char** argv) {
                  "  --max-normal-angle DEG  largest face-normal turn per collapse (default 80)\n"
                  "  --draco         write KHR_draco_mesh_compression\n"
                  "  --texture IMG   base colour image for an OBJ without MTL\n"
+                 "  --levels L,...  one GLB per level from a single decimation run (percentages or face counts)\n"
+                 "  --eval          with --levels: score each level with veneer eval's RMS (10 views, 800x600)\n"
                  "  --json          print the summary as JSON\n");
     return args.has("help") ? 0 : 2;
   }
   for (const auto& u : args.unknown({"paper", "help", "json", "draco", "faces", "ratio", "lambda", "alpha", "epsilon",
-                                     "weight", "max-normal-angle", "texture"})) {
+                                     "weight", "max-normal-angle", "texture", "levels", "eval"})) {
     std::fprintf(stderr, "veneer simplify: unknown option --%s\n", u.c_str());
     return 2;
   }
@@ -65,6 +175,7 @@ int run_simplify(int argc, char** argv) {
     return 1;
   }
   size_t n = in->mesh.triangle_count();
+  if (args.has("levels")) return run_levels(args, *in, o);
   o.target_faces = args.has("faces") ? size_t(std::max(0.0, *faces)) : size_t(std::llround(*ratio * double(n)));
   ProgressBar bar("simplify");
   o.progress = [&](double f) {

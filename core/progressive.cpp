@@ -66,6 +66,12 @@ size_t ProgressiveMesh::splits_for_faces(size_t faces) const {
   return lo;
 }
 
+size_t ProgressiveMesh::splits_for_target(size_t faces) const {
+  size_t k = splits_for_faces(faces);
+  if (k <= splits.size() && faces_at(k) <= faces) return k;
+  return k == 0 ? 0 : k - 1;
+}
+
 size_t ProgressiveMesh::record_bytes() const {
   return splits.size() * sizeof(VertexSplit) + new_triangles.size() * sizeof(NewTriangle) +
          new_wedges.size() * sizeof(NewWedge) + moved_corners.size() * sizeof(MovedCorner) +
@@ -194,9 +200,9 @@ void make_levels(ProgressiveMesh& pm, const std::vector<size_t>& extra) {
   for (size_t pct = 50; pct >= 1; pct /= 2) {
     size_t faces = full * pct / 100;
     if (faces <= base) break;
-    add(std::to_string(pct) + "%", pm.splits_for_faces(faces));
+    add(std::to_string(pct) + "%", pm.splits_for_target(faces));
   }
-  for (size_t f : extra) add(std::to_string(f), pm.splits_for_faces(f));
+  for (size_t f : extra) add(std::to_string(f), pm.splits_for_target(f));
   add("base", 0);
   std::sort(pm.levels.begin(), pm.levels.end(), [](const Level& a, const Level& b) { return a.splits > b.splits; });
 }

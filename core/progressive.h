@@ -103,6 +103,9 @@ struct ProgressiveMesh {
   size_t wedges_at(size_t k) const;
   // The smallest k whose level has at least `faces` triangles (splits.size() if none).
   size_t splits_for_faces(size_t faces) const;
+  // The level a decimation to `faces` stops at: the largest k with at most `faces` triangles
+  // (0 when even the base has more).
+  size_t splits_for_target(size_t faces) const;
   // Memory held by the record (splits and their rows), in bytes.
   size_t record_bytes() const;
 };
