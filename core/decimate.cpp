@@ -118,6 +118,7 @@ struct Stage {
 struct Candidate {
   double cost = kInf;
   double shape = 0;  // E_shape, normalised
+  double dist2 = 0;  // mean squared plane distance of the placement, of the diagonal squared
   uint32_t removed = kNone, kept = kNone;
   Rule rule = kForbidden;
   V3 pos{0, 0, 0};
@@ -175,6 +176,7 @@ class Decimator {
   std::priority_queue<HeapEntry> heap_;
   double inv_diag2_ = 1;
   double max_shape_ = 0;
+  double mean_weight_ = 1;
   double cos_max_angle_ = 0;
   size_t faces_ = 0;
   size_t attr_stride_ = 0;
@@ -243,6 +245,7 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
   c.kept = v;
   c.rule = rule;
   double seam = rule == kFree ? 2.0 : 0.0;  // ranks last-resort collapses by shape among themselves
+  double chord = 0;  // default mode: how far the seam line moves, squared, of the diagonal squared
   if (rule == kAlongSeam) {
     // the removed vertex must sit inside a seam run: exactly two seam edges, one towards v
     uint32_t nb[3];
@@ -254,6 +257,11 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
     double l = length(e0) * length(e1);
     seam = l > 0 ? std::clamp(1.0 + dot(e0, e1) / l, 0.0, 2.0) : 2.0;
     if (seam > st.epsilon) return Candidate{};
+    // distance from u to the chord v-x that replaces its two seam edges
+    V3 vx = v3(mesh_.positions[x]) - v3(mesh_.positions[v]);
+    double lx = dot(vx, vx);
+    V3 vu = pu - v3(mesh_.positions[v]);
+    chord = lx > 0 ? dot(cross(vu, vx), cross(vu, vx)) / lx * inv_diag2_ : dot(vu, vu) * inv_diag2_;
   }
   Quadric q = quadric_[u];
   q += quadric_[v];
@@ -290,11 +298,18 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
       }
     }
   }
-  double w = q.w > 0 ? q.w : 1.0;
-  c.shape = q.eval(p) / w * inv_diag2_;
+  // paper: the weighted mean over the faces around u and v; default: the weighted total (in units
+  // of an average vertex's weight), so collapses among small faces cost less than among large
+  // ones, as they change fewer pixels
+  double w = opt_.paper ? (q.w > 0 ? q.w : 1.0) : mean_weight_;
+  double qp = q.eval(p);
+  c.shape = qp / w * inv_diag2_;
+  c.dist2 = qp / (q.w > 0 ? q.w : 1.0) * inv_diag2_;
   if (c.shape > st.alpha * max_shape_) return Candidate{};
   c.pos = p;
-  c.cost = opt_.lambda * c.shape + (1 - opt_.lambda) * seam;
+  // the paper ranks by its mixed energy; the default mode ranks by distance (shape error plus how
+  // far a seam or border line moves), keeping E_seam as a legality threshold per stage
+  c.cost = opt_.paper ? opt_.lambda * c.shape + (1 - opt_.lambda) * seam : c.shape + chord + (rule == kFree ? 1.0 : 0.0);
   return c;
 }
 
@@ -343,9 +358,14 @@ bool Decimator::legal(const Candidate& c) {
       }
     }
   if (common != nef) return false;
-  // a part never shrinks below a fan of its own
+  // a part never shrinks below a fan of its own, and no apex of a removed face is left bare
   size_t surviving = vtris_[u].size() + vtris_[v].size() - 2 * size_t(nef);
   if (surviving < (nef == 1 ? 2u : 3u)) return false;
+  for (int i = 0; i < nef; ++i)
+    for (int k = 0; k < 3; ++k) {
+      uint32_t p = pos_of(ef[i], k);
+      if (p != u && p != v && vtris_[p].size() < 2) return false;
+    }
 
   // wedge map: u's wedges become v's wedges, read off the edge faces
   wedge_map_.clear();
@@ -520,7 +540,7 @@ void Decimator::perform(const Candidate& c, int stage) {
   rec.removed_triangles[0] = rec.removed_triangles[1] = kNone;
   rec.corners_begin = uint32_t(r.corner_changes.size());
   rec.wedges_begin = uint32_t(r.wedge_changes.size());
-  rec.error = float(std::sqrt(c.shape));
+  rec.error = float(std::sqrt(c.dist2));
   rec.stage = uint8_t(stage);
 
   uint32_t ef[3];
@@ -706,6 +726,11 @@ Status Decimator::run(DecimateResult* out) {
     for (int k = 0; k < 3; ++k) quadric_[pos_of(t, k)] += q;
   }
 
+  {
+    double sum = 0;
+    for (const Quadric& q : quadric_) sum += q.w;
+    mean_weight_ = np && sum > 0 ? sum / double(np) : 1.0;
+  }
   std::vector<Stage> stages;
   if (opt_.paper) {
     stages.push_back({opt_.alpha, opt_.epsilon, false, false, opt_.max_normal_angle_deg});

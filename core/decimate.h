@@ -30,7 +30,9 @@
 // target may not be reached; the result says why.
 //
 // Default mode: E_shape measures the distance to the original planes (accumulated quadrics, so
-// errors cannot creep), the new vertex's attributes (every UV set, normal, colour) are
+// errors cannot creep) as an area-weighted total rather than a mean, collapses are ranked by
+// distance (E_shape plus, along a seam or border, the squared distance the seam line moves)
+// with E_seam kept as the legality threshold, the new vertex's attributes (every UV set, normal, colour) are
 // interpolated at its projection onto the old faces, and when the paper's collapsible set runs
 // out before the target the rules relax in stages:
 //   stage 0  the paper's thresholds (alpha, epsilon)
@@ -83,7 +85,8 @@ struct Collapse {
   uint32_t corners_begin, corners_end;  // range in DecimateResult::corner_changes
   uint32_t wedges_begin, wedges_end;    // range in DecimateResult::wedge_changes
   uint32_t moves_begin, moves_end;      // range in DecimateResult::wedge_moves
-  float error;                 // sqrt(E_shape): placement distance / bounding-box diagonal
+  float error;                 // RMS distance of the placement to the planes it was scored
+                               // against, of the bounding-box diagonal
   uint8_t stage;               // relaxation stage that allowed it (0 in paper mode)
 };
 

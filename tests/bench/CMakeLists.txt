@@ -17,4 +17,5 @@ target_compile_options(bench_decimate PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-mayb
 target_compile_definitions(bench_decimate PRIVATE
   VENEER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   VENEER_SHARED_MODELS_DIR="${VENEER_SHARED_MODELS}"
+  VENEER_CORE_LIB="$<TARGET_FILE:veneer_core>"
   VENEER_VERSION="${PROJECT_VERSION}")

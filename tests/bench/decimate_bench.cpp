@@ -36,6 +36,7 @@
 // Veneer's call builds its own); for meshopt the output index buffer + meshopt's scratch
 // (its allocator is routed through the same counter).
 #include <malloc.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -74,6 +75,9 @@
 #endif
 #ifndef VENEER_SHARED_MODELS_DIR
 #define VENEER_SHARED_MODELS_DIR "../shared/data/models"
+#endif
+#ifndef VENEER_CORE_LIB
+#define VENEER_CORE_LIB ""
 #endif
 #ifndef VENEER_VERSION
 #define VENEER_VERSION "?"
@@ -460,6 +464,32 @@ std::string read_cpu_model() {
   return "unknown";
 }
 
+std::string read_loadavg() {
+  std::ifstream f("/proc/loadavg");
+  double a = 0, b = 0, c = 0;
+  if (!(f >> a >> b >> c)) return "unknown";
+  return fmt("%.2f %.2f %.2f", a, b, c);
+}
+
+// When the library and core/decimate.cpp were last written: decimate.cpp changes often, and a
+// table is only worth what the build it measured.
+std::string file_time(const char* path) {
+  struct stat st;
+  if (stat(path, &st) != 0) return "unknown";
+  char buf[64];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&st.st_mtime));
+  return buf;
+}
+
+std::string build_info() {
+  std::string lib = VENEER_CORE_LIB, src = std::string(VENEER_SOURCE_DIR) + "/core/decimate.cpp";
+  struct stat a, b;
+  std::string s = "libveneer_core.a written " + file_time(lib.c_str()) + ", core/decimate.cpp written " + file_time(src.c_str());
+  if (stat(lib.c_str(), &a) == 0 && stat(src.c_str(), &b) == 0 && b.st_mtime > a.st_mtime)
+    s += " (**newer than the library: the table measures an older decimate.cpp**)";
+  return s;
+}
+
 std::vector<std::string> split(const std::string& s, char sep) {
   std::vector<std::string> out;
   std::stringstream ss(s);
@@ -536,8 +566,9 @@ int main(int argc, char** argv) {
                              VENEER_VERSION, MESHOPTIMIZER_VERSION / 1000, (MESHOPTIMIZER_VERSION / 10) % 100,
                              MESHOPTIMIZER_VERSION, OM_GET_VER, OM_GET_MAJ, OM_GET_MIN, OM_VERSION, __VERSION__);
   std::string machine = fmt("%ld cores (nproc), %s", cores, cpu.c_str());
-  std::printf("bench_decimate\n  versions: %s\n  machine:  %s\n  models:   %s\n\n", versions.c_str(), machine.c_str(),
-              models_dir.c_str());
+  const std::string load_before = read_loadavg(), build = build_info();
+  std::printf("bench_decimate\n  versions: %s\n  machine:  %s, load average %s\n  build:    %s\n  models:   %s\n\n",
+              versions.c_str(), machine.c_str(), load_before.c_str(), build.c_str(), models_dir.c_str());
   std::fflush(stdout);
 
   auto wanted = [&](const std::string& name) { return only.empty() || contains(only, name); };
@@ -645,7 +676,9 @@ int main(int argc, char** argv) {
      << fmt("%.0f", total_s) << " s in all.\n"
      << "Invocation: `" << invocation << "`.\n\n"
      << "- Versions: " << versions << "\n"
-     << "- Machine: " << machine << "\n\n"
+     << "- Machine: " << machine << "; load average (1/5/15 min) " << load_before << " at the start, "
+     << read_loadavg() << " at the end (the machine is shared; a load above 1 means the timings are noisy)\n"
+     << "- Build: " << build << "\n\n"
      << "Per input and target = round(ratio x faces in):\n\n"
      << "- **Veneer**: `core::decimate(asset, {target})`, default mode (texture-preserving, relaxation stages), the "
         "whole call. Image bytes are dropped from the input first (the call copies the Asset into its result).\n"

@@ -74,6 +74,13 @@ OMPEER=$BUILD/tests/bench/openmesh_peer
 PLYBRIDGE=$BUILD/tests/bench/ply_bridge
 GLTFPACK=$ROOT/web/node_modules/gltfpack/cli.js
 [ -x "$VENEER" ] || die "$VENEER not found: cmake --build build -j2 --target veneer"
+# Snapshot the binaries: a rebuild of the tree during a long run must not mix two versions in one
+# table (eval included).
+mkdir -p "$WORK/bin" || die "cannot create $WORK/bin"
+VENEER_BUILT=$(date -u -r "$VENEER" +%Y-%m-%dT%H:%M:%SZ)
+cp "$VENEER" "$WORK/bin/veneer" && VENEER=$WORK/bin/veneer || die "cannot copy $VENEER"
+[ -x "$OMPEER" ] && cp "$OMPEER" "$WORK/bin/" && OMPEER=$WORK/bin/openmesh_peer
+[ -x "$PLYBRIDGE" ] && cp "$PLYBRIDGE" "$WORK/bin/" && PLYBRIDGE=$WORK/bin/ply_bridge
 
 # name | file under MODELS_DIR | base colour image for an OBJ without MTL | set
 MODEL_TABLE="
@@ -285,7 +292,7 @@ write_md() {
   echo
   echo "## Versions"
   echo
-  echo "- veneer: git $VENEER_REV (read from .git; the work tree may have had uncommitted changes), build \`$(show_cmd "$BUILD")\`"
+  echo "- veneer: git $VENEER_REV (read from .git; the work tree may have had uncommitted changes), binaries from \`$(show_cmd "$BUILD")\` (cli/veneer built $VENEER_BUILT), copied to \`\$WORK/bin\` at the start"
   echo "- gltfpack: $GLTFPACK_VERSION (npm \`gltfpack\` $GLTFPACK_NPM, WebAssembly, run by node $(node --version 2>/dev/null || echo n/a)); simplification flags in its -h: -sv $(gp_has -sv && echo yes || echo no), -sp $(gp_has -sp && echo yes || echo no), -sa $GP_HAS_SA"
   echo "- MeshLab: Debian \`meshlab\` $MESHLAB_VERSION (meshlabserver), xvfb $(dpkg-query -W -f='${Version}' xvfb 2>/dev/null || echo n/a)"
   echo "- OpenMesh: $OM_VERSION"
