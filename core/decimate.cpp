@@ -177,6 +177,7 @@ class Decimator {
   double inv_diag2_ = 1;
   double max_shape_ = 0;
   double mean_weight_ = 1;
+  double pushed_max_shape_ = 0;  // largest E_shape push_all queued
   double cos_max_angle_ = 0;
   size_t faces_ = 0;
   size_t attr_stride_ = 0;
@@ -193,6 +194,10 @@ class Decimator {
 };
 
 bool Decimator::edge_on_seam(uint32_t a, uint32_t b) const {
+  // an interior vertex has one wedge, one material and no border edge, so an edge that starts at
+  // one lies on a seam only where a seam ends inside a chart (a slit); legal() refuses those
+  // through the wedge map, so the table may treat them as off the seam
+  if (kind_[a] == kInterior || kind_[b] == kInterior) return false;
   uint32_t f[3];
   int n;
   edge_faces(a, b, f, &n);
@@ -630,6 +635,7 @@ void Decimator::push_edges_of(uint32_t v, const Stage& st) {
     uint32_t w = pos_of(t, (k + 1) % 3);
     Candidate c = evaluate(v, w, st);
     if (c.cost < kInf) heap_.push({c.cost, v, w});
+    if (kind_[v] == kInterior) continue;  // no border edges at an interior vertex
     uint32_t w2 = pos_of(t, (k + 2) % 3);
     uint32_t f[3];
     int n;
@@ -656,9 +662,13 @@ void Decimator::push_all(const Stage& st) {
   edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
   std::vector<HeapEntry> entries;
   entries.reserve(edges.size());
+  pushed_max_shape_ = 0;
   for (auto [a, b] : edges) {
     Candidate c = evaluate(a, b, st);
-    if (c.cost < kInf) entries.push_back({c.cost, a, b});
+    if (c.cost < kInf) {
+      entries.push_back({c.cost, a, b});
+      pushed_max_shape_ = std::max(pushed_max_shape_, c.shape);
+    }
   }
   heap_ = std::priority_queue<HeapEntry>(std::less<HeapEntry>(), std::move(entries));
 }
@@ -743,31 +753,19 @@ Status Decimator::run(DecimateResult* out) {
     stages.push_back({kInf, 2.0, true, true, std::max(a, 135.0)});
   }
 
-  // E*_shape: the largest E_shape over the input's edges, under the most permissive stage
-  {
-    max_shape_ = kInf;
-    Stage all{kInf, 2.0, !opt_.paper, false, opt_.max_normal_angle_deg};
-    push_all(all);
-    double m = 0;
-    // costs are lambda * shape + ..., so recompute shapes directly
-    std::vector<HeapEntry> v;
-    while (!heap_.empty()) {
-      v.push_back(heap_.top());
-      heap_.pop();
-    }
-    for (const HeapEntry& e : v) {
-      Candidate c = evaluate(e.a, e.b, all);
-      if (c.cost < kInf) m = std::max(m, c.shape);
-    }
-    max_shape_ = m > 0 ? m : kInf;
-  }
+  // E*_shape: the largest E_shape over the input's edges, under the most permissive rules. The
+  // same pass fills the first stage's queue: entries that stage does not allow are dropped
+  // when popped, since every pop re-scores under the current stage.
+  max_shape_ = kInf;
+  push_all(Stage{kInf, 2.0, !opt_.paper, false, opt_.max_normal_angle_deg});
+  max_shape_ = pushed_max_shape_ > 0 ? pushed_max_shape_ : kInf;
 
   size_t steps = 0, total = nt > opt_.target_faces ? nt - opt_.target_faces : 0;
   out->stop = StopReason::kTargetReached;
   for (size_t s = 0; s < stages.size() && faces_ > opt_.target_faces; ++s) {
     const Stage& st = stages[s];
     cos_max_angle_ = std::cos(st.normal_angle_deg * M_PI / 180.0);
-    push_all(st);
+    if (s > 0) push_all(st);
     while (faces_ > opt_.target_faces && !heap_.empty()) {
       HeapEntry e = heap_.top();
       heap_.pop();
