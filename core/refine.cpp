@@ -85,6 +85,20 @@ RenderMesh render_base(const ProgressiveMesh& pm) {
   for (const Tri& t : b.triangles) m.indices.insert(m.indices.end(), t.begin(), t.end());
   m.triangle_material = b.triangle_material;
   m.triangle_part = b.triangle_part;
+  // room for the full mesh up front, as a client with preallocated GPU buffers has: refining
+  // then never reallocates
+  const size_t n = pm.splits.size(), positions = b.position_count() + n, wedges = pm.wedges_at(n), faces = pm.faces_at(n);
+  m.position_values.reserve(positions);
+  m.first_wedge.reserve(positions);
+  m.wedge_position.reserve(wedges);
+  m.next_wedge.reserve(wedges);
+  m.vertices.reserve(wedges * m.stride);
+  m.indices.reserve(faces * 3);
+  m.triangle_material.reserve(faces);
+  m.triangle_part.reserve(faces);
+  m.undo.reserve(n);
+  m.undo_corners.reserve(pm.moved_corners.size());
+  m.undo_attributes.reserve(pm.wedge_updates.size() * pm.attribute_stride);
   return m;
 }
 

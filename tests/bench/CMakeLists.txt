@@ -19,3 +19,8 @@ target_compile_definitions(bench_decimate PRIVATE
   VENEER_SHARED_MODELS_DIR="${VENEER_SHARED_MODELS}"
   VENEER_CORE_LIB="$<TARGET_FILE:veneer_core>"
   VENEER_VERSION="${PROJECT_VERSION}")
+
+# bench_refine: split apply rate of core/refine.h and bytes of the record per split
+add_executable(bench_refine refine_bench.cpp)
+target_link_libraries(bench_refine PRIVATE veneer_core veneer_warnings)
+target_compile_definitions(bench_refine PRIVATE VENEER_SHARED_MODELS_DIR="${VENEER_SHARED_MODELS}")

@@ -1,0 +1,56 @@
+// bench_refine: split apply rate of the reference client (core/refine.h) and the memory of the
+// progressive record, one line per model. Not a test.
+//   usage: bench_refine [MODEL...]   (default: the largest shared models)
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "core/io/import.h"
+#include "core/progressive.h"
+#include "core/refine.h"
+
+using namespace veneer;
+
+int main(int argc, char** argv) {
+  std::vector<std::string> models;
+  for (int i = 1; i < argc; ++i) models.push_back(argv[i]);
+  if (models.empty())
+    for (const char* m : {"ToyCar/glTF/ToyCar.gltf", "SheenCloth/glTF/SheenCloth.gltf", "SheenChair/glTF/SheenChair.gltf",
+                          "WickerChair/glTF-Binary/WickerChair.glb"})
+      models.push_back(std::string(VENEER_SHARED_MODELS_DIR) + "/" + m);
+  std::printf("%-28s %9s %9s %12s %14s %14s %12s\n", "model", "faces", "splits", "record B/split", "refine splits/s",
+              "coarsen splits/s", "build s");
+  for (const std::string& path : models) {
+    auto a = core::import_file(path);
+    if (!a.is_ok()) {
+      std::printf("%-28s skipped: %s\n", path.substr(path.find_last_of('/') + 1).c_str(), a.status().message().c_str());
+      continue;
+    }
+    auto t0 = std::chrono::steady_clock::now();
+    core::ProgressiveOptions po;
+    auto pm = core::build_progressive(*a, po);
+    double build = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!pm.is_ok()) continue;
+    const size_t n = pm->splits.size();
+    double best_refine = 1e30, best_coarsen = 1e30;
+    for (int rep = 0; rep < 5; ++rep) {
+      core::RenderMesh m = core::render_base(*pm);
+      // reserve like a client with preallocated GPU buffers would
+      m.vertices.reserve(pm->wedges_at(n) * m.stride);
+      m.indices.reserve(pm->faces_at(n) * 3);
+      auto r0 = std::chrono::steady_clock::now();
+      Status st = core::refine(m, *pm, n);
+      auto r1 = std::chrono::steady_clock::now();
+      core::coarsen(m, *pm, n);
+      auto r2 = std::chrono::steady_clock::now();
+      if (!st.is_ok()) return 1;
+      best_refine = std::min(best_refine, std::chrono::duration<double>(r1 - r0).count());
+      best_coarsen = std::min(best_coarsen, std::chrono::duration<double>(r2 - r1).count());
+    }
+    std::string name = path.substr(path.find_last_of('/') + 1);
+    std::printf("%-28s %9zu %9zu %14.1f %14.3gM %14.3gM %12.2f\n", name.c_str(), a->mesh.triangle_count(), n,
+                n ? double(pm->record_bytes()) / double(n) : 0.0, n / best_refine / 1e6, n / best_coarsen / 1e6, build);
+  }
+  return 0;
+}
