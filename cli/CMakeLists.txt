@@ -5,5 +5,6 @@ add_executable(veneer
   convert_command.cpp
   eval_command.cpp
   simplify_command.cpp
+  report_command.cpp
 )
 target_link_libraries(veneer PRIVATE veneer_core veneer_warnings)

@@ -8,5 +8,6 @@ int run_inspect(int argc, char** argv);
 int run_convert(int argc, char** argv);
 int run_eval(int argc, char** argv);
 int run_simplify(int argc, char** argv);
+int run_report(int argc, char** argv);
 
 }  // namespace veneer::cli

@@ -17,6 +17,7 @@ const Command kCommands[] = {
     {"inspect", veneer::cli::run_inspect, "inspect FILE [--json]: counts, seams, materials, bounds"},
     {"convert", veneer::cli::run_convert, "convert IN OUT [--draco]: rewrite as .glb, .gltf or .obj"},
     {"simplify", veneer::cli::run_simplify, "simplify IN OUT (--faces N | --ratio R) [--paper]: texture-preserving decimation"},
+    {"report", veneer::cli::run_report, "report IN --out DIR: level table, contact sheet and RMS plot of the progressive record"},
     {"eval", veneer::cli::run_eval, "eval REFERENCE CANDIDATE: render both and score RMS luminance"},
 };
 

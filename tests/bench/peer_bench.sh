@@ -347,6 +347,9 @@ write_md() {
   than one material/part) are locked with OpenMesh's own `status().set_locked()`, so they are never
   removed (they can be the kept vertex). The result is UV-exact (original wedges reused, original
   normals kept) but the seam vertices can never go: on seam-heavy models it stops above the target.
+  Neither OpenMesh variant constrains open borders: `ModQuadricT` has no boundary term, so the border
+  of an open sheet retracts along itself (ToyCar's ground cloth shrinks to a spike at 20%, hence its
+  RMS above 30 in the seams-locked rows); locking border vertices too would be a further variant.
 - **OpenMesh ModQuadric (split seams)**: `openmesh_peer ... --split-seams`: one OpenMesh vertex per
   (wedge, part, material), as a GPU sees the mesh. Seams and material borders become mesh borders,
   nothing is locked, stock boundary rules apply. It reaches the target, but both sides of a seam are
