@@ -5,12 +5,14 @@
 // The collapse and its inverse, the split (see core/decimate.h for the collapse rules):
 //
 //            vl                                    vl
-//           /  \                                  /  \
-//          /    \          collapse u -> s       /    \
-//        u ------ s       ----------------->      s'    (u's corners now name s)
-//          \    /          <-----------------    /  \
-//           \  /              split s            /    \
+//           /  \                                  /  \     .
+//          /    \          collapse u -> s       /    \    .
+//        u ------ s       ----------------->      s'       (u's corners now name s)
+//          \    /          <-----------------     |        .
+//           \  /              split s             |        .
 //            vr                                  vr
+//
+// (the triangles u-s-vl and u-s-vr disappear in the collapse and come back in the split)
 //
 // A split names the existing position s ("vertex") and creates position t = n_base_positions + i
 // (the collapse's removed vertex u), then:
