@@ -41,6 +41,12 @@ add_test(NAME cli_reports_bad_files_in_one_line
   COMMAND ${CMAKE_COMMAND} -DVENEER=$<TARGET_FILE:veneer> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/output/cli
     -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_errors.cmake)
 
+add_test(NAME threejs_loads_exports_in_chromium
+  COMMAND ${CMAKE_COMMAND} -DVENEER=$<TARGET_FILE:veneer> -DNODE=${NODE_EXECUTABLE}
+    -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/output/threejs
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/three_loads_exports.cmake)
+set_tests_properties(threejs_loads_exports_in_chromium PROPERTIES TIMEOUT 300)
+
 add_test(NAME report_writes_table_contact_sheet_and_plot
   COMMAND ${CMAKE_COMMAND} -DVENEER=$<TARGET_FILE:veneer> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/output/report
     -DMODEL=${CMAKE_CURRENT_SOURCE_DIR}/data/models/painted_wooden_stool/painted_wooden_stool_1k.gltf
