@@ -112,6 +112,14 @@ TEST(Progressive, EveryLevelIsValid) {
     SCOPED_TRACE(name);
     core::ProgressiveMesh pm = core::progressive_from(a, decimate_to_base(a));
     ASSERT_GE(pm.levels.size(), 2u);
+    auto identical_uv = [](const core::Mesh& m) {
+      size_t n = 0;
+      if (m.uv.empty()) return n;
+      for (const auto& t : m.triangles)
+        n += m.uv[0][t[0]] == m.uv[0][t[1]] || m.uv[0][t[1]] == m.uv[0][t[2]] || m.uv[0][t[0]] == m.uv[0][t[2]];
+      return n;
+    };
+    const size_t identical_in = identical_uv(a.mesh);
     EXPECT_EQ(pm.levels.front().name, "full");
     EXPECT_EQ(pm.levels.back().name, "base");
     for (const core::Level& l : pm.levels) {
@@ -123,8 +131,9 @@ TEST(Progressive, EveryLevelIsValid) {
         uint32_t p0 = m.wedge_position[t[0]], p1 = m.wedge_position[t[1]], p2 = m.wedge_position[t[2]];
         if (p0 == p1 || p1 == p2 || p0 == p2) ++degenerate;
       }
-      (void)identical;
+      identical = identical_uv(m);
       EXPECT_EQ(degenerate, 0u) << l.name;
+      EXPECT_LE(identical, identical_in) << l.name << ": a level has triangles with identical UVs the input did not have";
       auto glb = core::export_glb(lvl);
       ASSERT_TRUE(glb.is_ok()) << l.name;
       auto back = core::import_memory(*glb, core::FileFormat::kGlb, {});
