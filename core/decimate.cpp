@@ -7,16 +7,17 @@
 //   H. Hoppe, New quadric metric for simplifying meshes with appearance attributes, VIS 1999.
 //
 // note: OpenMesh's halfedge kernel is not used in the hot loop. A collapse here touches a few
-// arrays (triangle corners, a per-position triangle list, a quadric) and the priority queue is
-// lazy: entries are re-scored when popped and re-queued when their cost went up, so a collapse
-// only pushes the edges around the kept vertex.
+// arrays (triangle corners and their cached positions, a per-position triangle list, a quadric)
+// and the priority queue is lazy: a collapse re-scores and pushes the edges around the kept
+// vertex, whose older entries are then recognised as superseded by a serial and dropped unseen;
+// other entries are re-scored when popped and re-queued when their cost went up.
 #include "core/decimate.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <queue>
 
 #include "core/mesh_query.h"
 
@@ -120,15 +121,80 @@ struct Candidate {
   double shape = 0;  // E_shape, normalised
   double dist2 = 0;  // mean squared plane distance of the placement, of the diagonal squared
   uint32_t removed = kNone, kept = kNone;
+  uint32_t seam_next = kNone;  // kAlongSeam: the removed vertex's other seam neighbour
   Rule rule = kForbidden;
   V3 pos{0, 0, 0};
 };
 
+// A queued collapse candidate. The edge is named by a half-edge (triangle * 3 + corner, from that
+// corner's position to the next one's), which stays valid while the triangle lives; `serial`
+// says when it was queued, so an entry queued before one of its endpoints was re-scored is
+// recognised as superseded without evaluating it again. The top bit of `serial` marks an entry
+// scored from the half-edge's second position.
 struct HeapEntry {
   double cost;
-  uint32_t a, b;
-  bool operator<(const HeapEntry& o) const { return cost > o.cost; }  // min-heap
+  uint32_t edge;
+  uint32_t serial;
 };
+constexpr uint32_t kReversed = 0x80000000u;
+constexpr uint32_t kMaxSerial = 0x7ffffff0u;
+
+// A 4-ary min-heap on cost: half the levels of a binary heap and the four children of a node
+// side by side in memory, which matters since most of a pop is waiting for cache misses.
+class CostHeap {
+ public:
+  bool empty() const { return h_.empty(); }
+  size_t size() const { return h_.size(); }
+  size_t capacity() const { return h_.capacity(); }
+  std::vector<HeapEntry>& entries() { return h_; }  // for bulk filling or filtering, then heapify()
+  void push(const HeapEntry& e) {
+    size_t i = h_.size();
+    h_.push_back(e);
+    while (i > 0) {
+      size_t parent = (i - 1) / 4;
+      if (!(e.cost < h_[parent].cost)) break;
+      h_[i] = h_[parent];
+      i = parent;
+    }
+    h_[i] = e;
+  }
+  HeapEntry pop() {
+    HeapEntry top = h_.front();
+    HeapEntry last = h_.back();
+    h_.pop_back();
+    if (!h_.empty()) sift_down(0, last);
+    return top;
+  }
+  void heapify() {
+    const size_t n = h_.size();
+    if (n < 2) return;
+    for (size_t i = (n - 2) / 4 + 1; i-- > 0;) sift_down(i, h_[i]);
+  }
+
+ private:
+  void sift_down(size_t i, const HeapEntry e) {
+    const size_t n = h_.size();
+    for (;;) {
+      size_t first = 4 * i + 1;
+      if (first >= n) break;
+      size_t best = first, end = std::min(first + 4, n);
+      for (size_t c = first + 1; c < end; ++c)
+        if (h_[c].cost < h_[best].cost) best = c;
+      if (!(h_[best].cost < e.cost)) break;
+      h_[i] = h_[best];
+      i = best;
+    }
+    h_[i] = e;
+  }
+  std::vector<HeapEntry> h_;
+};
+
+// Grows a log array by a quarter rather than doubling: the log is part of the result and its
+// slack would count against peak memory.
+template <class T>
+void make_room(std::vector<T>& v, size_t n) {
+  if (v.size() + n > v.capacity()) v.reserve(std::max(v.size() + n, v.capacity() + v.capacity() / 4 + 16));
+}
 
 class Decimator {
  public:
@@ -139,41 +205,82 @@ class Decimator {
   Status run(DecimateResult* out);
 
  private:
-  // topology helpers
-  uint32_t pos_of(uint32_t t, int k) const { return mesh_.wedge_position[mesh_.triangles[t][k]]; }
-  int corner_of(uint32_t t, uint32_t p) const {
-    for (int k = 0; k < 3; ++k)
-      if (pos_of(t, k) == p) return k;
-    return -1;
+  using Corners = std::array<uint32_t, 3>;
+  struct Tris {  // one position's triangle list, a view into pool_
+    const uint32_t* first;
+    const uint32_t* last;
+    const uint32_t* begin() const { return first; }
+    const uint32_t* end() const { return last; }
+    size_t size() const { return size_t(last - first); }
+  };
+
+  // topology helpers; tpos_ caches each triangle's three positions (kNone once it is removed)
+  Tris tris(uint32_t v) const {
+    const uint32_t* b = pool_.data() + vt_begin_[v];
+    return {b, b + vt_size_[v]};
   }
+  bool alive(uint32_t t) const { return tpos_[t][0] != kNone; }
+  int corner_of(uint32_t t, uint32_t p) const {
+    const Corners& c = tpos_[t];
+    return c[0] == p ? 0 : c[1] == p ? 1 : c[2] == p ? 2 : -1;
+  }
+  uint32_t wedge_at(uint32_t t, uint32_t p) const { return mesh_.triangles[t][corner_of(t, p)]; }
   void edge_faces(uint32_t a, uint32_t b, uint32_t* f, int* n) const {
     *n = 0;
-    for (uint32_t t : vtris_[a])
-      if (corner_of(t, b) >= 0) {
+    for (uint32_t t : tris(a)) {
+      const Corners& c = tpos_[t];
+      if (c[0] == b || c[1] == b || c[2] == b) {
         if (*n < 3) f[*n] = t;
         ++*n;
       }
+    }
+  }
+  uint32_t next_stamp() {
+    if (++stamp_ == 0) {
+      std::fill(mark_.begin(), mark_.end(), 0);
+      stamp_ = 1;
+    }
+    return stamp_;
   }
   bool edge_on_seam(uint32_t a, uint32_t b) const;
   int seam_neighbours(uint32_t v, uint32_t* out, int max) const;
   void face_plane(uint32_t t, V3* n, double* d, double* area) const;
   Quadric current_quadric(uint32_t v) const;
 
+  void classify_vertices(DecimateResult* out);
   Candidate evaluate(uint32_t a, uint32_t b, const Stage& st) const;
   Candidate evaluate_direction(uint32_t removed, uint32_t kept, Rule rule, const Stage& st) const;
   bool legal(const Candidate& c);
+  bool geometry_ok(uint32_t t, uint32_t u, uint32_t v, V3 pnew) const;
+  bool uv_ok(uint32_t t, const Candidate& c);
+  uint32_t mapped(uint32_t w, Rule rule);
   void interpolate_attributes(const Candidate& c);
   void perform(const Candidate& c, int stage);
+  void set_tris(uint32_t v, const std::vector<uint32_t>& list);
+  void remove_tri(uint32_t p, uint32_t t);
+  void compact_pool(size_t extra);
+
+  // the queue
+  bool entry_edge(const HeapEntry& e, uint32_t* a, uint32_t* b) const;
+  void push(const HeapEntry& e);
+  void compact_heap();
   void push_edges_of(uint32_t v, const Stage& st);
   void push_all(const Stage& st);
 
   const DecimateOptions& opt_;
   Mesh mesh_;
-  std::vector<char> tri_alive_;
-  std::vector<std::vector<uint32_t>> vtris_;
+  std::vector<Corners> tpos_;
+  // per-position triangle lists in one pool, each in a block [owner, room, triangles...]: a list
+  // that outgrows its room moves to the end (its old block is marked kNone), and the pool is
+  // repacked in place when full
+  std::vector<uint32_t> pool_;
+  std::vector<uint32_t> vt_begin_, vt_size_;  // where each list's triangles start, how many
+  size_t pool_used_ = 0;
   std::vector<uint8_t> kind_;
   std::vector<Quadric> quadric_;
-  std::priority_queue<HeapEntry> heap_;
+  CostHeap heap_;
+  std::vector<uint32_t> last_push_;  // per position: serial of its last re-scoring
+  uint32_t serial_ = 0;
   double inv_diag2_ = 1;
   double max_shape_ = 0;
   double mean_weight_ = 1;
@@ -189,6 +296,7 @@ class Decimator {
   std::vector<uint32_t> rehome_;  // wedges of u that move to v (kFree)
   std::vector<float> new_attr_;  // attributes for the kept wedge (general collapses)
   uint32_t new_attr_wedge_ = kNone;
+  std::vector<uint32_t> list_;   // a triangle list being rebuilt
 
   DecimateResult* out_ = nullptr;
 };
@@ -202,18 +310,18 @@ bool Decimator::edge_on_seam(uint32_t a, uint32_t b) const {
   int n;
   edge_faces(a, b, f, &n);
   if (n != 2) return true;  // a border (or non-manifold) edge counts as a seam
-  uint32_t wa0 = mesh_.triangles[f[0]][corner_of(f[0], a)], wa1 = mesh_.triangles[f[1]][corner_of(f[1], a)];
-  uint32_t wb0 = mesh_.triangles[f[0]][corner_of(f[0], b)], wb1 = mesh_.triangles[f[1]][corner_of(f[1], b)];
   if (mesh_.triangle_material[f[0]] != mesh_.triangle_material[f[1]]) return true;
+  uint32_t wa0 = wedge_at(f[0], a), wa1 = wedge_at(f[1], a);
+  uint32_t wb0 = wedge_at(f[0], b), wb1 = wedge_at(f[1], b);
   return !((wa0 == wa1 || mesh_.same_attributes(wa0, wa1)) && (wb0 == wb1 || mesh_.same_attributes(wb0, wb1)));
 }
 
 int Decimator::seam_neighbours(uint32_t v, uint32_t* out, int max) const {
   int n = 0;
-  for (uint32_t t : vtris_[v]) {
+  for (uint32_t t : tris(v)) {
     int k = corner_of(t, v);
     for (int j = 1; j <= 2; ++j) {
-      uint32_t w = pos_of(t, (k + j) % 3);
+      uint32_t w = tpos_[t][(k + j) % 3];
       bool seen = false;
       for (int i = 0; i < std::min(n, max); ++i) seen |= out[i] == w;
       if (seen || !edge_on_seam(v, w)) continue;
@@ -225,17 +333,18 @@ int Decimator::seam_neighbours(uint32_t v, uint32_t* out, int max) const {
 }
 
 void Decimator::face_plane(uint32_t t, V3* n, double* d, double* area) const {
-  V3 p0 = v3(mesh_.positions[pos_of(t, 0)]), p1 = v3(mesh_.positions[pos_of(t, 1)]), p2 = v3(mesh_.positions[pos_of(t, 2)]);
-  V3 c = cross(p1 - p0, p2 - p0);
-  double len = length(c);
+  const Corners& c = tpos_[t];
+  V3 p0 = v3(mesh_.positions[c[0]]), p1 = v3(mesh_.positions[c[1]]), p2 = v3(mesh_.positions[c[2]]);
+  V3 cr = cross(p1 - p0, p2 - p0);
+  double len = length(cr);
   *area = 0.5 * len;
-  *n = len > 0 ? c * (1.0 / len) : V3{0, 0, 0};
+  *n = len > 0 ? cr * (1.0 / len) : V3{0, 0, 0};
   *d = -dot(*n, p0);
 }
 
 Quadric Decimator::current_quadric(uint32_t v) const {
   Quadric q;
-  for (uint32_t t : vtris_[v]) {
+  for (uint32_t t : tris(v)) {
     V3 n;
     double d, area;
     face_plane(t, &n, &d, &area);
@@ -257,6 +366,7 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
     int n = seam_neighbours(u, nb, 3);
     if (n != 2) return Candidate{};
     uint32_t x = nb[0] == v ? nb[1] : nb[0];
+    c.seam_next = x;
     V3 pu = v3(mesh_.positions[u]);
     V3 e0 = v3(mesh_.positions[v]) - pu, e1 = v3(mesh_.positions[x]) - pu;
     double l = length(e0) * length(e1);
@@ -347,35 +457,28 @@ bool Decimator::legal(const Candidate& c) {
   if (nef < 1 || nef > 2) return false;
 
   // link condition: the vertices adjacent to both u and v are exactly the edge faces' apexes
-  if (++stamp_ == 0) {
-    std::fill(mark_.begin(), mark_.end(), 0);
-    stamp_ = 1;
-  }
-  for (uint32_t t : vtris_[u])
-    for (int k = 0; k < 3; ++k) mark_[pos_of(t, k)] = stamp_;
+  const uint32_t stamp = next_stamp();
+  for (uint32_t t : tris(u))
+    for (uint32_t p : tpos_[t]) mark_[p] = stamp;
   int common = 0;
-  for (uint32_t t : vtris_[v])
-    for (int k = 0; k < 3; ++k) {
-      uint32_t p = pos_of(t, k);
-      if (p != u && p != v && mark_[p] == stamp_) {
+  for (uint32_t t : tris(v))
+    for (uint32_t p : tpos_[t])
+      if (p != u && p != v && mark_[p] == stamp) {
         mark_[p] = 0;  // count each vertex once
         ++common;
       }
-    }
   if (common != nef) return false;
   // a part never shrinks below a fan of its own, and no apex of a removed face is left bare
-  size_t surviving = vtris_[u].size() + vtris_[v].size() - 2 * size_t(nef);
+  size_t surviving = tris(u).size() + tris(v).size() - 2 * size_t(nef);
   if (surviving < (nef == 1 ? 2u : 3u)) return false;
   for (int i = 0; i < nef; ++i)
-    for (int k = 0; k < 3; ++k) {
-      uint32_t p = pos_of(ef[i], k);
-      if (p != u && p != v && vtris_[p].size() < 2) return false;
-    }
+    for (uint32_t p : tpos_[ef[i]])
+      if (p != u && p != v && vt_size_[p] < 2) return false;
 
   // wedge map: u's wedges become v's wedges, read off the edge faces
   wedge_map_.clear();
   for (int i = 0; i < nef; ++i) {
-    uint32_t wu = mesh_.triangles[ef[i]][corner_of(ef[i], u)], wv = mesh_.triangles[ef[i]][corner_of(ef[i], v)];
+    uint32_t wu = wedge_at(ef[i], u), wv = wedge_at(ef[i], v);
     bool found = false;
     for (auto& [from, to] : wedge_map_)
       if (from == wu) {
@@ -387,78 +490,101 @@ bool Decimator::legal(const Candidate& c) {
       }
     if (!found) wedge_map_.push_back({wu, wv});
   }
-  rehome_.clear();
-  auto mapped = [&](uint32_t w) -> uint32_t {
-    for (auto& [from, to] : wedge_map_)
-      if (from == w && to != kNone) return to;
-    if (c.rule != kFree) return kNone;
-    if (std::find(rehome_.begin(), rehome_.end(), w) == rehome_.end()) rehome_.push_back(w);
-    return w;
-  };
 
+  // per surviving face, the cheap position-only tests first, then the attribute interpolation
+  // the UV tests need, and those; both passes keep the order of faces, so rehome_ lists u's
+  // moving wedges in the same order as a single pass would
+  auto on_edge = [&](uint32_t t) { return t == ef[0] || (nef > 1 && t == ef[1]); };
+  for (uint32_t t : tris(u))
+    if (!on_edge(t) && !geometry_ok(t, u, v, c.pos)) return false;
+  if (c.rule == kGeneral)  // v moves and its wedge changes; seam rules leave v's faces alone
+    for (uint32_t t : tris(v))
+      if (!on_edge(t) && !geometry_ok(t, u, v, c.pos)) return false;
+
+  rehome_.clear();
   if (c.rule == kGeneral) interpolate_attributes(c);
   else new_attr_wedge_ = kNone;
+  for (uint32_t t : tris(u))
+    if (!on_edge(t) && !uv_ok(t, c)) return false;
+  if (c.rule == kGeneral)
+    for (uint32_t t : tris(v))
+      if (!on_edge(t) && !uv_ok(t, c)) return false;
+  return true;
+}
 
-  // per surviving face: geometry, UV orientation, identical UVs, stretch
-  const size_t uv_sets = mesh_.uv.size();
-  const V3 pnew = c.pos;
-  auto check_face = [&](uint32_t t) -> bool {
-    Vec3 p_old[3];
-    V3 q_old[3], q_new[3];
-    uint32_t w_new[3];
-    bool changed_uv = false;
-    for (int k = 0; k < 3; ++k) {
-      uint32_t w = mesh_.triangles[t][k];
-      uint32_t p = mesh_.wedge_position[w];
-      p_old[k] = mesh_.positions[p];
-      q_old[k] = v3(p_old[k]);
-      q_new[k] = (p == u || p == v) ? pnew : q_old[k];
-      w_new[k] = w;
-      if (p == u) {
-        w_new[k] = mapped(w);
-        if (w_new[k] == kNone) return false;  // a side of u that no edge face carries over
-        changed_uv = true;
-      }
-      if (w_new[k] == new_attr_wedge_ && new_attr_wedge_ != kNone) changed_uv = true;
-    }
-    V3 n_old = cross(q_old[1] - q_old[0], q_old[2] - q_old[0]);
-    V3 n_new = cross(q_new[1] - q_new[0], q_new[2] - q_new[0]);
-    double l_old = length(n_old), l_new = length(n_new);
-    if (l_new <= 1e-14 * l_old || l_new == 0) return false;  // degenerate
-    if (l_old > 0 && dot(n_old, n_new) < cos_max_angle_ * l_old * l_new) return false;
-    if (!changed_uv) return true;
-    for (size_t s = 0; s < uv_sets; ++s) {
-      Vec2 a_old[3], a_new[3];
-      for (int k = 0; k < 3; ++k) {
-        a_old[k] = mesh_.uv[s][mesh_.triangles[t][k]];
-        a_new[k] = (w_new[k] == new_attr_wedge_ && new_attr_wedge_ != kNone)
-                       ? Vec2{new_attr_[2 * s], new_attr_[2 * s + 1]}
-                       : mesh_.uv[s][w_new[k]];
-      }
-      double ao = uv_area(a_old[0], a_old[1], a_old[2]), an = uv_area(a_new[0], a_new[1], a_new[2]);
-      if (ao != 0 && (an == 0 || (ao > 0) != (an > 0))) return false;  // flipped or degenerate UVs
-      if (s == 0) {
-        // delta: a collapse may not create a triangle whose corners share a texture coordinate
-        bool same_old = a_old[0] == a_old[1] || a_old[1] == a_old[2] || a_old[0] == a_old[2];
-        bool same_new = a_new[0] == a_new[1] || a_new[1] == a_new[2] || a_new[0] == a_new[2];
-        if (same_new && !same_old) return false;
-        if (c.rule == kOntoSeam && ao != 0 && l_old > 0) {
-          double r = (std::fabs(an) / l_new) / (std::fabs(ao) / l_old);
-          if (r > 4.0 || r < 0.25) return false;  // texture stretched
-        }
-      }
-    }
-    return true;
-  };
-  for (uint32_t t : vtris_[u]) {
-    if (t == ef[0] || (nef > 1 && t == ef[1])) continue;
-    if (!check_face(t)) return false;
+// The face after the collapse (u and v at pnew) is not degenerate and its normal turns by no
+// more than the stage allows.
+bool Decimator::geometry_ok(uint32_t t, uint32_t u, uint32_t v, V3 pnew) const {
+  V3 q_old[3], q_new[3];
+  for (int k = 0; k < 3; ++k) {
+    uint32_t p = tpos_[t][k];
+    q_old[k] = v3(mesh_.positions[p]);
+    q_new[k] = (p == u || p == v) ? pnew : q_old[k];
   }
-  if (c.rule == kGeneral)  // v moves and its wedge changes; seam rules leave v's faces alone
-    for (uint32_t t : vtris_[v]) {
-      if (t == ef[0] || (nef > 1 && t == ef[1])) continue;
-      if (!check_face(t)) return false;
+  V3 n_old = cross(q_old[1] - q_old[0], q_old[2] - q_old[0]);
+  V3 n_new = cross(q_new[1] - q_new[0], q_new[2] - q_new[0]);
+  double l_old = length(n_old), l_new = length(n_new);
+  if (l_new <= 1e-14 * l_old || l_new == 0) return false;  // degenerate
+  return !(l_old > 0 && dot(n_old, n_new) < cos_max_angle_ * l_old * l_new);
+}
+
+// The wedge a corner of u names after the collapse: its image in the wedge map, or under kFree
+// itself (it moves to v, noted in rehome_); kNone when no edge face carries it over.
+uint32_t Decimator::mapped(uint32_t w, Rule rule) {
+  for (auto& [from, to] : wedge_map_)
+    if (from == w && to != kNone) return to;
+  if (rule != kFree) return kNone;
+  if (std::find(rehome_.begin(), rehome_.end(), w) == rehome_.end()) rehome_.push_back(w);
+  return w;
+}
+
+// UV orientation, identical UVs and (onto a seam) stretch of the face after the collapse.
+bool Decimator::uv_ok(uint32_t t, const Candidate& c) {
+  const uint32_t u = c.removed, v = c.kept;
+  uint32_t w_new[3];
+  bool changed_uv = false;
+  for (int k = 0; k < 3; ++k) {
+    uint32_t w = mesh_.triangles[t][k];
+    w_new[k] = w;
+    if (tpos_[t][k] == u) {
+      w_new[k] = mapped(w, c.rule);
+      if (w_new[k] == kNone) return false;  // a side of u that no edge face carries over
+      changed_uv = true;
     }
+    if (w_new[k] == new_attr_wedge_ && new_attr_wedge_ != kNone) changed_uv = true;
+  }
+  if (!changed_uv) return true;
+  double l_old = 0, l_new = 0;  // twice the face's area before and after, for the stretch test
+  if (c.rule == kOntoSeam) {
+    V3 q_old[3], q_new[3];
+    for (int k = 0; k < 3; ++k) {
+      uint32_t p = tpos_[t][k];
+      q_old[k] = v3(mesh_.positions[p]);
+      q_new[k] = (p == u || p == v) ? c.pos : q_old[k];
+    }
+    l_old = length(cross(q_old[1] - q_old[0], q_old[2] - q_old[0]));
+    l_new = length(cross(q_new[1] - q_new[0], q_new[2] - q_new[0]));
+  }
+  for (size_t s = 0; s < mesh_.uv.size(); ++s) {
+    Vec2 a_old[3], a_new[3];
+    for (int k = 0; k < 3; ++k) {
+      a_old[k] = mesh_.uv[s][mesh_.triangles[t][k]];
+      a_new[k] = (w_new[k] == new_attr_wedge_ && new_attr_wedge_ != kNone) ? Vec2{new_attr_[2 * s], new_attr_[2 * s + 1]}
+                                                                           : mesh_.uv[s][w_new[k]];
+    }
+    double ao = uv_area(a_old[0], a_old[1], a_old[2]), an = uv_area(a_new[0], a_new[1], a_new[2]);
+    if (ao != 0 && (an == 0 || (ao > 0) != (an > 0))) return false;  // flipped or degenerate UVs
+    if (s == 0) {
+      // delta: a collapse may not create a triangle whose corners share a texture coordinate
+      bool same_old = a_old[0] == a_old[1] || a_old[1] == a_old[2] || a_old[0] == a_old[2];
+      bool same_new = a_new[0] == a_new[1] || a_new[1] == a_new[2] || a_new[0] == a_new[2];
+      if (same_new && !same_old) return false;
+      if (c.rule == kOntoSeam && ao != 0 && l_old > 0) {
+        double r = (std::fabs(an) / l_new) / (std::fabs(ao) / l_old);
+        if (r > 4.0 || r < 0.25) return false;  // texture stretched
+      }
+    }
+  }
   return true;
 }
 
@@ -494,7 +620,8 @@ void Decimator::interpolate_attributes(const Candidate& c) {
   uint32_t best_t = kNone;
   double bw[3] = {1, 0, 0};
   auto consider = [&](uint32_t t) {
-    V3 a = v3(mesh_.positions[pos_of(t, 0)]), b = v3(mesh_.positions[pos_of(t, 1)]), cc = v3(mesh_.positions[pos_of(t, 2)]);
+    const Corners& tp = tpos_[t];
+    V3 a = v3(mesh_.positions[tp[0]]), b = v3(mesh_.positions[tp[1]]), cc = v3(mesh_.positions[tp[2]]);
     // closest point on triangle (Ericson, Real-Time Collision Detection 5.1.5)
     V3 ab = b - a, ac = cc - a, ap = c.pos - a;
     double d1 = dot(ab, ap), d2 = dot(ac, ap);
@@ -518,8 +645,8 @@ void Decimator::interpolate_attributes(const Candidate& c) {
       bw[0] = w0, bw[1] = w1, bw[2] = w2;
     }
   };
-  for (uint32_t t : vtris_[u]) consider(t);
-  for (uint32_t t : vtris_[v]) consider(t);
+  for (uint32_t t : tris(u)) consider(t);
+  for (uint32_t t : tris(v)) consider(t);
   if (best_t == kNone) {
     write_from(wv, 1.0f);
     return;
@@ -533,6 +660,8 @@ void Decimator::interpolate_attributes(const Candidate& c) {
       for (int k = 0; k < 3; ++k) new_attr_[i + k] = float(new_attr_[i + k] / l);
   }
 }
+
+
 
 void Decimator::perform(const Candidate& c, int stage) {
   const uint32_t u = c.removed, v = c.kept;
@@ -548,19 +677,23 @@ void Decimator::perform(const Candidate& c, int stage) {
   rec.error = float(std::sqrt(c.dist2));
   rec.stage = uint8_t(stage);
 
-  uint32_t ef[3];
+  uint32_t ef[3], apex[2];
   int nef;
   edge_faces(u, v, ef, &nef);
+  make_room(r.corner_changes, 3 * size_t(nef) + tris(u).size());
   for (int i = 0; i < nef; ++i) {
     uint32_t t = ef[i];
     rec.removed_triangles[i] = t;
-    tri_alive_[t] = 0;
+    for (uint32_t p : tpos_[t])
+      if (p != u && p != v) apex[i] = p;
+    tpos_[t] = {kNone, kNone, kNone};
     for (int k = 0; k < 3; ++k) r.corner_changes.push_back({t * 3 + k, mesh_.triangles[t][k]});
     --faces_;
   }
-  for (uint32_t t : vtris_[u]) {
-    if (!tri_alive_[t]) continue;
+  for (uint32_t t : tris(u)) {
+    if (!alive(t)) continue;
     int k = corner_of(t, u);
+    tpos_[t][k] = v;  // a remapped corner names a wedge of v, a rehomed one a wedge that moves to v
     uint32_t w = mesh_.triangles[t][k];
     uint32_t to = kNone;
     for (auto& [from, dst] : wedge_map_)
@@ -570,6 +703,7 @@ void Decimator::perform(const Candidate& c, int stage) {
     mesh_.triangles[t][k] = to;
   }
   rec.moves_begin = uint32_t(r.wedge_moves.size());
+  make_room(r.wedge_moves, rehome_.size());
   for (uint32_t w : rehome_) {
     r.wedge_moves.push_back({w, mesh_.wedge_position[w]});
     mesh_.wedge_position[w] = v;
@@ -577,6 +711,8 @@ void Decimator::perform(const Candidate& c, int stage) {
   rec.moves_end = uint32_t(r.wedge_moves.size());
   if (new_attr_wedge_ != kNone) {
     uint32_t w = new_attr_wedge_;
+    make_room(r.wedge_changes, 1);
+    make_room(r.old_attributes, attr_stride_);
     r.wedge_changes.push_back({w, uint32_t(r.old_attributes.size() / std::max<size_t>(attr_stride_, 1))});
     for (auto& set : mesh_.uv) {
       r.old_attributes.push_back(set[w][0]);
@@ -597,80 +733,255 @@ void Decimator::perform(const Candidate& c, int stage) {
   mesh_.positions[v] = rec.kept_after;
   rec.corners_end = uint32_t(r.corner_changes.size());
   rec.wedges_end = uint32_t(r.wedge_changes.size());
+  make_room(r.collapses, 1);
   r.collapses.push_back(rec);
 
-  // v's triangle list becomes the alive triangles of both
-  auto& lv = vtris_[v];
-  lv.erase(std::remove_if(lv.begin(), lv.end(), [&](uint32_t t) { return !tri_alive_[t]; }), lv.end());
-  for (uint32_t t : vtris_[u])
-    if (tri_alive_[t]) lv.push_back(t);
-  std::vector<uint32_t>().swap(vtris_[u]);
-  for (int i = 0; i < nef; ++i)
-    for (int k = 0; k < 3; ++k) {
-      uint32_t p = pos_of(ef[i], k);
-      if (p == u || p == v) continue;
-      auto& l = vtris_[p];
-      l.erase(std::remove(l.begin(), l.end(), ef[i]), l.end());
-    }
+  // v's triangle list becomes the alive triangles of both (v's first, then u's, in order)
+  list_.clear();
+  for (uint32_t t : tris(v))
+    if (alive(t)) list_.push_back(t);
+  for (uint32_t t : tris(u))
+    if (alive(t)) list_.push_back(t);
+  set_tris(v, list_);
+  pool_[vt_begin_[u] - 2] = kNone;  // u's block is free
+  vt_size_[u] = 0;
+  for (int i = 0; i < nef; ++i) remove_tri(apex[i], ef[i]);
   kind_[u] = kLocked;
   if (c.rule == kFree && kind_[v] == kInterior) kind_[v] = kSeam;  // v now carries u's seam
 
   if (opt_.paper) {
     // memoryless: the quadrics of v and its ring come from the current faces
     quadric_[v] = current_quadric(v);
-    for (uint32_t t : vtris_[v])
-      for (int k = 0; k < 3; ++k) {
-        uint32_t p = pos_of(t, k);
+    for (uint32_t t : tris(v))
+      for (uint32_t p : tpos_[t])
         if (p != v) quadric_[p] = current_quadric(p);
-      }
   } else {
     quadric_[v] += quadric_[u];
   }
 }
 
+void Decimator::set_tris(uint32_t v, const std::vector<uint32_t>& list) {
+  const uint32_t n = uint32_t(list.size());
+  if (n > pool_[vt_begin_[v] - 1]) {
+    const uint32_t room = n + n / 2;  // it will likely take in another list soon
+    if (pool_used_ + 2 + room > pool_.size()) compact_pool(2 + room);
+    pool_[vt_begin_[v] - 2] = kNone;
+    pool_[pool_used_] = v;
+    pool_[pool_used_ + 1] = room;
+    vt_begin_[v] = uint32_t(pool_used_ + 2);
+    pool_used_ += 2 + room;
+  }
+  std::copy(list.begin(), list.end(), pool_.begin() + vt_begin_[v]);
+  vt_size_[v] = n;
+}
+
+void Decimator::remove_tri(uint32_t p, uint32_t t) {
+  uint32_t* first = pool_.data() + vt_begin_[p];
+  vt_size_[p] = uint32_t(std::remove(first, first + vt_size_[p], t) - first);
+}
+
+// Slides the live blocks down over the free ones, each keeping just the room it uses, so that
+// `extra` more fits; a second pool is never needed (the pool only grows if the lists themselves
+// outgrow it, and gives room back once the mesh has shrunk well below it).
+void Decimator::compact_pool(size_t extra) {
+  size_t r = 0, w = 0;
+  while (r < pool_used_) {
+    const uint32_t owner = pool_[r], room = pool_[r + 1];
+    const size_t next = r + 2 + room;
+    if (owner != kNone) {
+      const uint32_t n = vt_size_[owner];
+      if (w != r) std::copy_n(pool_.begin() + r + 2, n, pool_.begin() + w + 2);  // w < r: moves down
+      pool_[w] = owner;
+      pool_[w + 1] = n;
+      vt_begin_[owner] = uint32_t(w + 2);
+      w += 2 + n;
+    }
+    r = next;
+  }
+  pool_used_ = w;
+  if (pool_used_ + extra > pool_.size()) {
+    pool_.resize(pool_used_ + pool_used_ / 4 + extra + 64);
+  } else if (4 * (pool_used_ + extra) < pool_.size()) {
+    pool_.resize(2 * (pool_used_ + extra) + 64);
+    pool_.shrink_to_fit();
+  }
+}
+
+bool Decimator::entry_edge(const HeapEntry& e, uint32_t* a, uint32_t* b) const {
+  const Corners& c = tpos_[e.edge / 3];
+  if (c[0] == kNone) return false;  // the triangle went: a collapse at one of its corners
+  const uint32_t k = e.edge % 3;
+  uint32_t x = c[k], y = c[k == 2 ? 0 : k + 1];
+  const uint32_t serial = e.serial & ~kReversed;
+  if (serial < last_push_[x] || serial < last_push_[y]) return false;  // re-scored since
+  if (e.serial & kReversed) std::swap(x, y);
+  *a = x;
+  *b = y;
+  return true;
+}
+
+void Decimator::push(const HeapEntry& e) {
+  if (heap_.size() == heap_.capacity()) compact_heap();
+  heap_.push(e);
+}
+
+// Drops superseded entries, in place. Pushes and pops balance roughly, so without this the
+// queue would fill up with entries that no longer count while the mesh shrinks; dropping one
+// here is also cheaper than popping it. Only a queue still mostly live after that grows.
+void Decimator::compact_heap() {
+  std::vector<HeapEntry>& h = heap_.entries();
+  size_t n = 0;
+  uint32_t a, b;
+  for (const HeapEntry& e : h)
+    if (entry_edge(e, &a, &b)) h[n++] = e;
+  h.resize(n);
+  if (n > h.capacity() - h.capacity() / 8) h.reserve(h.capacity() + h.capacity() / 2);
+  heap_.heapify();
+}
+
 void Decimator::push_edges_of(uint32_t v, const Stage& st) {
-  for (uint32_t t : vtris_[v]) {
+  if (serial_ >= kMaxSerial) {
+    push_all(st);  // serials ran out (billions of re-scorings): start the queue afresh
+    return;
+  }
+  const uint32_t serial = ++serial_;
+  last_push_[v] = serial;
+  // the neighbours' quadrics are scattered in memory: ask for all of them before scoring the
+  // first, so the cache misses overlap instead of queueing up one evaluation at a time
+  for (uint32_t t : tris(v))
+    for (uint32_t p : tpos_[t]) {
+      const char* q = reinterpret_cast<const char*>(&quadric_[p]);
+      __builtin_prefetch(q);
+      __builtin_prefetch(q + sizeof(Quadric) - 1);
+      __builtin_prefetch(&kind_[p]);
+    }
+  for (uint32_t t : tris(v)) {
     int k = corner_of(t, v);
     // each neighbour appears in two faces (interior) — push from the face where it follows v
-    uint32_t w = pos_of(t, (k + 1) % 3);
+    uint32_t w = tpos_[t][(k + 1) % 3];
     Candidate c = evaluate(v, w, st);
-    if (c.cost < kInf) heap_.push({c.cost, v, w});
+    if (c.cost < kInf) push({c.cost, t * 3 + uint32_t(k), serial});
     if (kind_[v] == kInterior) continue;  // no border edges at an interior vertex
-    uint32_t w2 = pos_of(t, (k + 2) % 3);
+    uint32_t k2 = uint32_t(k + 2) % 3;
+    uint32_t w2 = tpos_[t][k2];
     uint32_t f[3];
     int n;
     edge_faces(v, w2, f, &n);
     if (n == 1) {  // border edge: it follows v in no face
       Candidate c2 = evaluate(v, w2, st);
-      if (c2.cost < kInf) heap_.push({c2.cost, v, w2});
+      if (c2.cost < kInf) push({c2.cost, t * 3 + k2, serial | kReversed});  // half-edge w2 -> v
     }
   }
 }
 
 void Decimator::push_all(const Stage& st) {
-  heap_ = {};
-  std::vector<std::pair<uint32_t, uint32_t>> edges;
-  edges.reserve(faces_ * 3);
-  for (uint32_t t = 0; t < mesh_.triangles.size(); ++t) {
-    if (!tri_alive_[t]) continue;
-    for (int k = 0; k < 3; ++k) {
-      uint32_t a = pos_of(t, k), b = pos_of(t, (k + 1) % 3);
-      edges.push_back({std::min(a, b), std::max(a, b)});
-    }
+  // every edge once, from its lower position, read off the triangle lists; counted first, so
+  // the queue is allocated once, with an eighth more for the entries re-scoring adds before
+  // compact_heap() makes room
+  size_t edges = 0;
+  for (uint32_t a = 0; a < vt_size_.size(); ++a) {
+    const uint32_t stamp = next_stamp();
+    for (uint32_t t : tris(a))
+      for (uint32_t b : tpos_[t])
+        if (b > a && mark_[b] != stamp) {
+          mark_[b] = stamp;
+          ++edges;
+        }
   }
-  std::sort(edges.begin(), edges.end());
-  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
-  std::vector<HeapEntry> entries;
-  entries.reserve(edges.size());
+  std::vector<HeapEntry>& h = heap_.entries();
+  std::vector<HeapEntry>().swap(h);
+  h.reserve(edges + edges / 8 + 1024);
+  std::fill(last_push_.begin(), last_push_.end(), 0);
+  serial_ = 1;
   pushed_max_shape_ = 0;
-  for (auto [a, b] : edges) {
-    Candidate c = evaluate(a, b, st);
-    if (c.cost < kInf) {
-      entries.push_back({c.cost, a, b});
-      pushed_max_shape_ = std::max(pushed_max_shape_, c.shape);
+  for (uint32_t a = 0; a < vt_size_.size(); ++a) {
+    const uint32_t stamp = next_stamp();
+    for (uint32_t t : tris(a)) {
+      const int k = corner_of(t, a);
+      for (int j = 1; j <= 2; ++j) {
+        const uint32_t b = tpos_[t][(k + j) % 3];
+        if (b < a || mark_[b] == stamp) continue;
+        mark_[b] = stamp;
+        Candidate c = evaluate(a, b, st);
+        if (!(c.cost < kInf)) continue;
+        // j == 1: the half-edge at corner k runs a -> b; j == 2: the one at k + 2 runs b -> a
+        uint32_t edge = t * 3 + uint32_t(j == 1 ? k : (k + 2) % 3);
+        h.push_back({c.cost, edge, j == 1 ? serial_ : serial_ | kReversed});
+        pushed_max_shape_ = std::max(pushed_max_shape_, c.shape);
+      }
     }
   }
-  heap_ = std::priority_queue<HeapEntry>(std::less<HeapEntry>(), std::move(entries));
+  heap_.heapify();
+}
+
+
+// Vertex kinds: seams (wedge or material discontinuity), borders, non-manifold; and the input's
+// seam edge count. One walk over each position's triangles classifies the edges to its higher
+// neighbours (as mesh_edges does, without building and sorting the edge table).
+void Decimator::classify_vertices(DecimateResult* out) {
+  const uint32_t np = uint32_t(vt_size_.size());
+  kind_.assign(np, kInterior);
+  struct Side {
+    uint32_t q, count, t0, t1;
+    bool forward0, forward1;  // the triangle runs from the lower position to the higher one
+  };
+  std::vector<Side> sides;
+  std::vector<uint32_t> slot(np), border_count(np, 0);
+  for (uint32_t p = 0; p < np; ++p) {
+    const Tris pt = tris(p);
+    if (pt.size() == 0) continue;
+    const uint32_t stamp = next_stamp();
+    sides.clear();
+    size_t neighbours = 0;
+    bool seam = false;
+    const uint32_t first_wedge = wedge_at(*pt.begin(), p), first_material = mesh_.triangle_material[*pt.begin()];
+    for (uint32_t t : pt) {
+      const int k = corner_of(t, p);
+      const uint32_t w = mesh_.triangles[t][k];
+      if (mesh_.triangle_material[t] != first_material) seam = true;
+      if (w != first_wedge && !mesh_.same_attributes(first_wedge, w)) seam = true;
+      for (int j = 1; j <= 2; ++j) {
+        const uint32_t q = tpos_[t][(k + j) % 3];
+        if (mark_[q] != stamp) {
+          mark_[q] = stamp;
+          ++neighbours;
+          if (q > p) {
+            slot[q] = uint32_t(sides.size());
+            sides.push_back({q, 0, kNone, kNone, false, false});
+          }
+        }
+        if (q < p) continue;  // classified from q's side
+        Side& s = sides[slot[q]];
+        const bool forward = j == 1;  // j == 1: q follows p, the triangle runs p -> q
+        if (s.count == 0) s.t0 = t, s.forward0 = forward;
+        else if (s.count == 1) s.t1 = t, s.forward1 = forward;
+        ++s.count;
+      }
+    }
+    for (const Side& s : sides) {
+      if (s.count == 1) {
+        ++border_count[p];
+        ++border_count[s.q];
+      } else if (s.count > 2 || s.forward0 == s.forward1) {
+        kind_[p] = kind_[s.q] = kLocked;
+      } else {
+        uint32_t wa0 = wedge_at(s.t0, p), wa1 = wedge_at(s.t1, p), wb0 = wedge_at(s.t0, s.q), wb1 = wedge_at(s.t1, s.q);
+        bool same = (wa0 == wa1 || mesh_.same_attributes(wa0, wa1)) && (wb0 == wb1 || mesh_.same_attributes(wb0, wb1)) &&
+                    mesh_.triangle_material[s.t0] == mesh_.triangle_material[s.t1];
+        if (!same) ++out->seam_edges_in;
+      }
+    }
+    // every edge at p is classified now (those to lower neighbours in their own walks)
+    if (kind_[p] == kLocked) continue;
+    if (seam) kind_[p] = kSeam;
+    if (border_count[p] > 2) kind_[p] = kLocked;  // several border loops meet: non-manifold vertex
+    else if (border_count[p] && kind_[p] == kInterior) kind_[p] = kSeam;
+    // a fan that is not one disk (bowtie) is locked too: faces = edges for a closed fan,
+    // faces = edges - 1 for an open one
+    if (kind_[p] == kLocked) continue;
+    size_t expect = border_count[p] ? pt.size() + 1 : pt.size();
+    if (neighbours != expect) kind_[p] = kLocked;
+  }
 }
 
 Status Decimator::run(DecimateResult* out) {
@@ -678,53 +989,36 @@ Status Decimator::run(DecimateResult* out) {
   const size_t np = mesh_.positions.size(), nt = mesh_.triangles.size();
   out->faces_in = nt;
   out->target = opt_.target_faces;
-  tri_alive_.assign(nt, 1);
-  vtris_.assign(np, {});
+  tpos_.resize(nt);
+  for (size_t t = 0; t < nt; ++t)
+    for (int k = 0; k < 3; ++k) tpos_[t][k] = mesh_.wedge_position[mesh_.triangles[t][k]];
+  // the triangle lists, in triangle order, each in a block of its own size, a fifth of the pool free
+  vt_begin_.assign(np, 0);
+  vt_size_.assign(np, 0);
+  for (const Corners& c : tpos_)
+    for (uint32_t p : c) ++vt_size_[p];
+  pool_used_ = 0;
+  for (size_t p = 0; p < np; ++p) pool_used_ += 2 + vt_size_[p];
+  pool_.assign(pool_used_ + pool_used_ / 4 + 64, 0);
+  pool_used_ = 0;
+  for (uint32_t p = 0; p < np; ++p) {
+    pool_[pool_used_] = p;
+    pool_[pool_used_ + 1] = vt_size_[p];
+    vt_begin_[p] = uint32_t(pool_used_ + 2);
+    pool_used_ += 2 + vt_size_[p];
+    vt_size_[p] = 0;
+  }
   for (uint32_t t = 0; t < nt; ++t)
-    for (int k = 0; k < 3; ++k) vtris_[pos_of(t, k)].push_back(t);
+    for (uint32_t p : tpos_[t]) pool_[vt_begin_[p] + vt_size_[p]++] = t;
   faces_ = nt;
   attr_stride_ = 2 * mesh_.uv.size() + (mesh_.has_normals() ? 3 : 0) + (mesh_.has_colors() ? 4 : 0);
   mark_.assign(np, 0);
+  last_push_.assign(np, 0);
   cos_max_angle_ = std::cos(opt_.max_normal_angle_deg * M_PI / 180.0);
   double diag = bounding_box(mesh_).diagonal();
   inv_diag2_ = diag > 0 ? 1.0 / (diag * diag) : 1.0;
 
-  // vertex kinds: seams (wedge or material discontinuity), borders, non-manifold
-  kind_.assign(np, kInterior);
-  std::vector<bool> seam = seam_vertices(mesh_);
-  for (size_t i = 0; i < np; ++i)
-    if (seam[i]) kind_[i] = kSeam;
-  std::vector<uint32_t> border_count(np, 0);
-  for (const MeshEdge& e : mesh_edges(mesh_)) {
-    if (e.kind == EdgeKind::kSeam) ++out->seam_edges_in;
-    if (e.kind == EdgeKind::kBorder) {
-      ++border_count[e.a];
-      ++border_count[e.b];
-    }
-    if (e.kind == EdgeKind::kNonManifold) kind_[e.a] = kind_[e.b] = kLocked;
-  }
-  for (size_t i = 0; i < np; ++i) {
-    if (border_count[i] > 2) kind_[i] = kLocked;  // several border loops meet: non-manifold vertex
-    else if (border_count[i] && kind_[i] == kInterior) kind_[i] = kSeam;
-  }
-  // a fan that is not one disk (bowtie) is locked too: faces = edges for a closed fan,
-  // faces = edges - 1 for an open one
-  for (uint32_t p = 0; p < np; ++p) {
-    if (kind_[p] == kLocked || vtris_[p].empty()) continue;
-    size_t f = vtris_[p].size();
-    if (++stamp_ == 0) stamp_ = 1;
-    size_t neighbours = 0;
-    for (uint32_t t : vtris_[p])
-      for (int k = 0; k < 3; ++k) {
-        uint32_t q = pos_of(t, k);
-        if (q != p && mark_[q] != stamp_) {
-          mark_[q] = stamp_;
-          ++neighbours;
-        }
-      }
-    size_t expect = border_count[p] ? f + 1 : f;
-    if (neighbours != expect) kind_[p] = kLocked;
-  }
+  classify_vertices(out);
 
   quadric_.assign(np, Quadric{});
   for (uint32_t t = 0; t < nt; ++t) {
@@ -733,7 +1027,7 @@ Status Decimator::run(DecimateResult* out) {
     face_plane(t, &n, &d, &area);
     Quadric q;
     q.add_plane(n, d, opt_.weight == DecimateOptions::Weight::kArea ? area : 1.0);
-    for (int k = 0; k < 3; ++k) quadric_[pos_of(t, k)] += q;
+    for (uint32_t p : tpos_[t]) quadric_[p] += q;
   }
 
   {
@@ -753,6 +1047,14 @@ Status Decimator::run(DecimateResult* out) {
     stages.push_back({kInf, 2.0, true, true, std::max(a, 135.0)});
   }
 
+  // the undo log: a collapse removes two triangles (one on a border); the arrays beside it are
+  // sized from what a collapse typically writes, and grow by a quarter when that is not enough
+  const size_t expected = nt > opt_.target_faces ? (nt - opt_.target_faces) / 2 * 26 / 25 + 16 : 0;
+  out->collapses.reserve(expected);
+  out->corner_changes.reserve(expected * 11);
+  out->wedge_changes.reserve(expected);
+  out->old_attributes.reserve(expected * attr_stride_);
+
   // E*_shape: the largest E_shape over the input's edges, under the most permissive rules. The
   // same pass fills the first stage's queue: entries that stage does not allow are dropped
   // when popped, since every pop re-scores under the current stage.
@@ -767,27 +1069,36 @@ Status Decimator::run(DecimateResult* out) {
     cos_max_angle_ = std::cos(st.normal_angle_deg * M_PI / 180.0);
     if (s > 0) push_all(st);
     while (faces_ > opt_.target_faces && !heap_.empty()) {
-      HeapEntry e = heap_.top();
-      heap_.pop();
-      if (vtris_[e.a].empty() || vtris_[e.b].empty()) continue;
-      Candidate c = evaluate(e.a, e.b, st);
+      HeapEntry e = heap_.pop();
+      uint32_t a, b;
+      if (!entry_edge(e, &a, &b)) continue;
+      Candidate c = evaluate(a, b, st);
       if (!(c.cost < kInf)) continue;
       if (c.cost > e.cost + 1e-9 * std::fabs(e.cost) + 1e-300) {
-        heap_.push({c.cost, e.a, e.b});  // its cost went up since it was queued
+        push({c.cost, e.edge, e.serial});  // its cost went up since it was queued
         continue;
       }
       if (!legal(c)) continue;
       perform(c, int(s));
       out->stage_reached = int(s);
       push_edges_of(c.kept, st);
-      if (c.rule == kAlongSeam || opt_.paper) {
-        // neighbours' seam runs or quadrics changed: re-score around them too
-        for (uint32_t t : vtris_[c.kept])
-          for (int k = 0; k < 3; ++k) {
-            uint32_t p = pos_of(t, k);
-            if (p != c.kept && (opt_.paper || kind_[p] == kSeam)) push_edges_of(p, st);
-          }
+      if (opt_.paper) {
+        // the quadrics around v changed: re-score the edges of its ring too
+        const uint32_t stamp = next_stamp();
+        mark_[c.kept] = stamp;
+        for (uint32_t t : tris(c.kept))
+          for (uint32_t p : tpos_[t])
+            if (mark_[p] != stamp) {
+              mark_[p] = stamp;
+              push_edges_of(p, st);
+            }
+      } else if (c.rule == kAlongSeam) {
+        // the seam run of u's other seam neighbour now ends at v (v's was re-scored above); no
+        // other vertex's seam edges, position or quadric changed
+        push_edges_of(c.seam_next, st);
       }
+      // a closed mesh has 1.5 edges per face, so most of a queue twice that size is superseded
+      if ((steps & 1023) == 0 && heap_.size() > 3 * faces_ + 4096) compact_heap();
       if ((++steps & 1023) == 0 && opt_.progress) {
         if (!opt_.progress(total ? double(nt - faces_) / double(total) : 1.0)) {
           out->stop = StopReason::kCancelled;
@@ -807,12 +1118,13 @@ Status Decimator::run(DecimateResult* out) {
   out->mean_error = out->collapses.empty() ? 0 : sum / double(out->collapses.size());
 
   for (uint32_t t = 0; t < nt; ++t)
-    if (!tri_alive_[t]) mesh_.triangles[t] = {kNone, kNone, kNone};
+    if (!alive(t)) mesh_.triangles[t] = {kNone, kNone, kNone};
   out->final_mesh = std::move(mesh_);
   return Status::ok();
 }
 
 }  // namespace
+
 
 const char* stop_reason_name(StopReason r) {
   switch (r) {
@@ -892,6 +1204,8 @@ Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& optio
     if (set.size() != m.wedge_count()) return invalid_input("a UV set does not match the wedge count");
   if ((!m.normal.empty() && m.normal.size() != m.wedge_count()) || (!m.color.empty() && m.color.size() != m.wedge_count()))
     return invalid_input("wedge attributes do not match the wedge count");
+  if (m.triangles.size() > 0x55555555u)  // the queue names an edge by triangle * 3 + corner
+    return invalid_input("more triangles than the decimator can index");
   for (uint32_t p : m.wedge_position)
     if (p >= m.positions.size()) return invalid_input("a wedge names a position out of range");
   for (const Tri& t : m.triangles)
@@ -902,12 +1216,25 @@ Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& optio
         m.wedge_position[t[0]] == m.wedge_position[t[2]])
       return invalid_input("a triangle is degenerate (weld the mesh first)");
   DecimateResult r;
-  Decimator d(input, options);
-  Status st = d.run(&r);
-  if (!st.is_ok()) return st;
-  r.asset = input;
+  {
+    Decimator d(input, options);  // its working state goes before the output is built
+    Status st = d.run(&r);
+    if (!st.is_ok()) return st;
+  }
+  // everything but the mesh as it was (copying the whole asset would copy the input mesh too)
+  r.asset.parts = input.parts;
+  r.asset.materials = input.materials;
+  r.asset.textures = input.textures;
+  r.asset.samplers = input.samplers;
+  r.asset.images = input.images;
+  r.asset.root_extensions = input.root_extensions;
+  r.asset.extensions_used = input.extensions_used;
+  r.asset.extensions_required = input.extensions_required;
+  r.asset.source = input.source;
+  r.asset.warnings = input.warnings;
   r.asset.mesh = compact(r.final_mesh);
-  r.seam_edges_out = census(r.asset.mesh).seam_edges;
+  for (const MeshEdge& e : mesh_edges(r.asset.mesh))
+    if (e.kind == EdgeKind::kSeam) ++r.seam_edges_out;
   return r;
 }
 

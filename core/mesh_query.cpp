@@ -8,53 +8,69 @@ namespace veneer::core {
 namespace {
 
 struct HalfEdge {
-  uint32_t a, b;       // sorted position ids
+  uint32_t b;          // the higher position id (the lower one is the bucket)
   uint32_t triangle;
   uint32_t wa, wb;     // wedges at a and at b in this triangle
   bool forward;        // the triangle runs a -> b
 };
 
-std::vector<HalfEdge> half_edges(const Mesh& mesh) {
-  std::vector<HalfEdge> out;
-  out.reserve(mesh.triangles.size() * 3);
-  for (uint32_t t = 0; t < mesh.triangles.size(); ++t) {
-    const Tri& tri = mesh.triangles[t];
-    for (int k = 0; k < 3; ++k) {
-      uint32_t w0 = tri[k], w1 = tri[(k + 1) % 3];
-      uint32_t p0 = mesh.wedge_position[w0], p1 = mesh.wedge_position[w1];
-      if (p0 == p1) continue;
-      if (p0 < p1) out.push_back({p0, p1, t, w0, w1, true});
-      else out.push_back({p1, p0, t, w1, w0, false});
-    }
-  }
-  std::sort(out.begin(), out.end(), [](const HalfEdge& x, const HalfEdge& y) {
-    return x.a != y.a ? x.a < y.a : x.b != y.b ? x.b < y.b : x.triangle < y.triangle;
-  });
-  return out;
-}
-
 }  // namespace
 
 std::vector<MeshEdge> mesh_edges(const Mesh& mesh) {
-  std::vector<HalfEdge> he = half_edges(mesh);
-  std::vector<MeshEdge> edges;
-  for (size_t i = 0; i < he.size();) {
-    size_t j = i;
-    while (j < he.size() && he[j].a == he[i].a && he[j].b == he[i].b) ++j;
-    MeshEdge e{he[i].a, he[i].b, EdgeKind::kInterior, uint32_t(j - i)};
-    if (j - i == 1) {
-      e.kind = EdgeKind::kBorder;
-    } else if (j - i > 2 || he[i].forward == he[i + 1].forward) {
-      e.kind = EdgeKind::kNonManifold;
-    } else {
-      const HalfEdge &x = he[i], &y = he[i + 1];
-      bool same = (x.wa == y.wa || mesh.same_attributes(x.wa, y.wa)) &&
-                  (x.wb == y.wb || mesh.same_attributes(x.wb, y.wb)) &&
-                  mesh.triangle_material[x.triangle] == mesh.triangle_material[y.triangle];
-      e.kind = same ? EdgeKind::kInterior : EdgeKind::kSeam;
+  // half-edges bucketed by their lower position (a counting sort, linear), then each small
+  // bucket ordered by (b, triangle): the same order a global sort gives, at a fraction of the cost
+  const size_t np = mesh.positions.size();
+  std::vector<uint32_t> start(np + 1, 0);
+  for (const Tri& tri : mesh.triangles)
+    for (int k = 0; k < 3; ++k) {
+      uint32_t p0 = mesh.wedge_position[tri[k]], p1 = mesh.wedge_position[tri[(k + 1) % 3]];
+      if (p0 != p1) ++start[std::min(p0, p1) + 1];
     }
-    edges.push_back(e);
-    i = j;
+  for (size_t i = 0; i < np; ++i) start[i + 1] += start[i];
+  std::vector<HalfEdge> he(start[np]);
+  {
+    std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+    for (uint32_t t = 0; t < mesh.triangles.size(); ++t) {
+      const Tri& tri = mesh.triangles[t];
+      for (int k = 0; k < 3; ++k) {
+        uint32_t w0 = tri[k], w1 = tri[(k + 1) % 3];
+        uint32_t p0 = mesh.wedge_position[w0], p1 = mesh.wedge_position[w1];
+        if (p0 == p1) continue;
+        if (p0 < p1) he[fill[p0]++] = {p1, t, w0, w1, true};
+        else he[fill[p1]++] = {p0, t, w1, w0, false};
+      }
+    }
+  }
+  auto before = [](const HalfEdge& x, const HalfEdge& y) { return x.b != y.b ? x.b < y.b : x.triangle < y.triangle; };
+  std::vector<MeshEdge> edges;
+  edges.reserve(he.size() / 2 + 16);
+  for (uint32_t a = 0; a < np; ++a) {
+    HalfEdge* first = he.data() + start[a];
+    HalfEdge* last = he.data() + start[a + 1];
+    if (last - first > 16) {
+      std::sort(first, last, before);
+    } else {
+      for (HalfEdge* i = first + 1; i < last; ++i)
+        for (HalfEdge* j = i; j > first && before(*j, *(j - 1)); --j) std::swap(*j, *(j - 1));
+    }
+    for (HalfEdge* i = first; i < last;) {
+      HalfEdge* j = i;
+      while (j < last && j->b == i->b) ++j;
+      MeshEdge e{a, i->b, EdgeKind::kInterior, uint32_t(j - i)};
+      if (j - i == 1) {
+        e.kind = EdgeKind::kBorder;
+      } else if (j - i > 2 || i[0].forward == i[1].forward) {
+        e.kind = EdgeKind::kNonManifold;
+      } else {
+        const HalfEdge &x = i[0], &y = i[1];
+        bool same = (x.wa == y.wa || mesh.same_attributes(x.wa, y.wa)) &&
+                    (x.wb == y.wb || mesh.same_attributes(x.wb, y.wb)) &&
+                    mesh.triangle_material[x.triangle] == mesh.triangle_material[y.triangle];
+        e.kind = same ? EdgeKind::kInterior : EdgeKind::kSeam;
+      }
+      edges.push_back(e);
+      i = j;
+    }
   }
   return edges;
 }
@@ -132,10 +148,34 @@ MeshCensus census(const Mesh& mesh) {
 namespace veneer::core {
 
 size_t separate_parts_at_nonmanifold_edges(Mesh& m) {
-  std::vector<char> marked(m.positions.size(), 0);
+  // An edge is non-manifold exactly when some triangle direction along it repeats (three
+  // triangles on one edge always repeat one), so one walk over each position's triangles,
+  // noting the position that follows it in each, finds them without building the edge table.
+  const size_t np = m.positions.size();
+  std::vector<char> marked(np, 0);
   bool any = false;
-  for (const MeshEdge& e : mesh_edges(m))
-    if (e.kind == EdgeKind::kNonManifold) marked[e.a] = marked[e.b] = 1, any = true;
+  {
+    std::vector<uint32_t> start(np + 1, 0);
+    for (const Tri& tri : m.triangles)
+      for (uint32_t w : tri) ++start[m.wedge_position[w] + 1];
+    for (size_t i = 0; i < np; ++i) start[i + 1] += start[i];
+    std::vector<uint32_t> next(start[np]);  // per position: the position after it in each triangle
+    std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+    for (const Tri& tri : m.triangles)
+      for (int k = 0; k < 3; ++k) {
+        uint32_t p = m.wedge_position[tri[k]];
+        next[fill[p]++] = m.wedge_position[tri[(k + 1) % 3]];
+      }
+    std::vector<uint32_t>().swap(fill);
+    std::vector<uint32_t> seen(np, 0xffffffffu);  // the last position whose fan named it
+    for (uint32_t p = 0; p < np; ++p)
+      for (uint32_t i = start[p]; i < start[p + 1]; ++i) {
+        uint32_t q = next[i];
+        if (q == p) continue;  // degenerate triangle: no edge
+        if (seen[q] == p) marked[p] = marked[q] = 1, any = true;
+        seen[q] = p;
+      }
+  }
   if (!any) return 0;
   // the lowest part at a position keeps it; every other part gets a copy
   const uint32_t none = 0xffffffffu;
@@ -151,34 +191,49 @@ size_t separate_parts_at_nonmanifold_edges(Mesh& m) {
       if (k == key) return &val;
     return nullptr;
   };
-  size_t added = 0;
-  std::vector<std::vector<std::pair<uint64_t, uint32_t>>> pos_by(m.positions.size());
+  // ids first, copies after: the arrays then grow once, by exactly what is added, rather than
+  // doubling their capacity for a few hundred copies
+  std::vector<uint32_t> position_source, wedge_source;  // what each new position / wedge copies
+  std::vector<uint32_t> wedge_target;                    // each new wedge's position
+  std::vector<std::vector<std::pair<uint64_t, uint32_t>>> pos_by(np);
   for (size_t t = 0; t < m.triangles.size(); ++t) {
     uint32_t part = m.triangle_part[t];
     for (uint32_t& w : m.triangles[t]) {
       uint32_t p = m.wedge_position[w];
       if (!marked[p] || part == keeper[p]) continue;
       auto& local = pos_by[p];
-      uint32_t* np = find(local, part);
-      if (!np) {
-        local.push_back({part, uint32_t(m.positions.size())});
-        m.positions.push_back(m.positions[p]);
-        ++added;
-        np = &local.back().second;
+      uint32_t* copy = find(local, part);
+      if (!copy) {
+        local.push_back({part, uint32_t(np + position_source.size())});
+        position_source.push_back(p);
+        copy = &local.back().second;
       }
       uint64_t wkey = (uint64_t(w) << 32) | part;
       auto it = wedge_copy.find(wkey);
-      uint32_t* nw = it == wedge_copy.end() ? nullptr : &it->second;
-      if (!nw) {
-        uint32_t id = uint32_t(m.wedge_position.size());
-        m.wedge_position.push_back(*np);
-        for (auto& set : m.uv) set.push_back(set[w]);
-        if (!m.normal.empty()) m.normal.push_back(m.normal[w]);
-        if (!m.color.empty()) m.color.push_back(m.color[w]);
-        nw = &wedge_copy.emplace(wkey, id).first->second;
+      if (it == wedge_copy.end()) {
+        it = wedge_copy.emplace(wkey, uint32_t(m.wedge_position.size() + wedge_source.size())).first;
+        wedge_source.push_back(w);
+        wedge_target.push_back(*copy);
       }
-      w = *nw;
+      w = it->second;
     }
+  }
+  const size_t added = position_source.size(), nw = wedge_source.size();
+  m.positions.reserve(np + added);
+  for (uint32_t p : position_source) m.positions.push_back(m.positions[p]);
+  m.wedge_position.reserve(m.wedge_position.size() + nw);
+  m.wedge_position.insert(m.wedge_position.end(), wedge_target.begin(), wedge_target.end());
+  for (auto& set : m.uv) {
+    set.reserve(set.size() + nw);
+    for (uint32_t w : wedge_source) set.push_back(set[w]);
+  }
+  if (!m.normal.empty()) {
+    m.normal.reserve(m.normal.size() + nw);
+    for (uint32_t w : wedge_source) m.normal.push_back(m.normal[w]);
+  }
+  if (!m.color.empty()) {
+    m.color.reserve(m.color.size() + nw);
+    for (uint32_t w : wedge_source) m.color.push_back(m.color[w]);
   }
   return added;
 }

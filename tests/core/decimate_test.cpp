@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/decimate.h"
@@ -183,7 +184,8 @@ TEST(Decimate, AreaWeightBeatsUniformWeightOnSliverHeavyModel) {
   uniform.weight = DecimateOptions::Weight::kUniform;
   auto ra = run(a, 120, true, area);
   auto ru = run(a, 120, true, uniform);
-  ASSERT_EQ(ra.faces_out, ru.faces_out);
+  // within one collapse of each other (the last collapse may remove one triangle or two)
+  ASSERT_LE(std::max(ra.faces_out, ru.faces_out) - std::min(ra.faces_out, ru.faces_out), 2u);
   double ea = max_distance(a.mesh, ra.asset.mesh), eu = max_distance(a.mesh, ru.asset.mesh);
   EXPECT_LT(ea, eu) << "area " << ea << " uniform " << eu;
 }
