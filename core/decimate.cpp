@@ -1167,32 +1167,33 @@ Mesh compact(const Mesh& m) {
   return out;
 }
 
+void undo_collapse(Mesh& m, const DecimateResult& r, const Collapse& c) {
+  const size_t stride = 2 * m.uv.size() + (m.has_normals() ? 3 : 0) + (m.has_colors() ? 4 : 0);
+  m.positions[c.kept] = c.kept_before;
+  for (uint32_t j = c.moves_end; j-- > c.moves_begin;) m.wedge_position[r.wedge_moves[j].wedge] = r.wedge_moves[j].old_position;
+  for (uint32_t j = c.wedges_end; j-- > c.wedges_begin;) {
+    const WedgeChange& wc = r.wedge_changes[j];
+    const float* a = &r.old_attributes[size_t(wc.old_slot) * stride];
+    size_t k = 0;
+    for (auto& set : m.uv) {
+      set[wc.wedge][0] = a[k++];
+      set[wc.wedge][1] = a[k++];
+    }
+    if (m.has_normals())
+      for (int q = 0; q < 3; ++q) m.normal[wc.wedge][q] = a[k++];
+    if (m.has_colors())
+      for (int q = 0; q < 4; ++q) m.color[wc.wedge][q] = a[k++];
+  }
+  for (uint32_t j = c.corners_end; j-- > c.corners_begin;) {
+    const CornerChange& cc = r.corner_changes[j];
+    m.triangles[cc.corner / 3][cc.corner % 3] = cc.old_wedge;
+  }
+}
+
 Mesh undo_collapses(const DecimateResult& r, size_t count) {
   Mesh m = r.final_mesh;
-  size_t stride = 2 * m.uv.size() + (m.has_normals() ? 3 : 0) + (m.has_colors() ? 4 : 0);
   count = std::min(count, r.collapses.size());
-  for (size_t i = 0; i < count; ++i) {
-    const Collapse& c = r.collapses[r.collapses.size() - 1 - i];
-    m.positions[c.kept] = c.kept_before;
-    for (uint32_t j = c.moves_end; j-- > c.moves_begin;) m.wedge_position[r.wedge_moves[j].wedge] = r.wedge_moves[j].old_position;
-    for (uint32_t j = c.wedges_end; j-- > c.wedges_begin;) {
-      const WedgeChange& wc = r.wedge_changes[j];
-      const float* a = &r.old_attributes[size_t(wc.old_slot) * stride];
-      size_t k = 0;
-      for (auto& set : m.uv) {
-        set[wc.wedge][0] = a[k++];
-        set[wc.wedge][1] = a[k++];
-      }
-      if (m.has_normals())
-        for (int q = 0; q < 3; ++q) m.normal[wc.wedge][q] = a[k++];
-      if (m.has_colors())
-        for (int q = 0; q < 4; ++q) m.color[wc.wedge][q] = a[k++];
-    }
-    for (uint32_t j = c.corners_end; j-- > c.corners_begin;) {
-      const CornerChange& cc = r.corner_changes[j];
-      m.triangles[cc.corner / 3][cc.corner % 3] = cc.old_wedge;
-    }
-  }
+  for (size_t i = 0; i < count; ++i) undo_collapse(m, r, r.collapses[r.collapses.size() - 1 - i]);
   return m;
 }
 

@@ -131,6 +131,10 @@ struct DecimateResult {
 // Errors: kInvalidInput for inconsistent arrays; kCancelled when progress returns false.
 Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& options);
 
+// Undoes one collapse of `result` on `mesh`, which must be the mesh right after it (the final
+// mesh with every later collapse already undone).
+void undo_collapse(Mesh& mesh, const DecimateResult& result, const Collapse& collapse);
+
 // Restores the mesh before the last `count` collapses of `result` (for tests and tools):
 // applies the undo log backwards to a copy of result.final_mesh.
 Mesh undo_collapses(const DecimateResult& result, size_t count);

@@ -21,29 +21,6 @@ void append_attributes(const Mesh& m, uint32_t w, std::vector<float>& out) {
   if (m.has_colors()) out.insert(out.end(), m.color[w].begin(), m.color[w].end());
 }
 
-// One step of undo_collapses (core/decimate.cpp), on `m` in place.
-void undo_one(Mesh& m, const DecimateResult& r, const Collapse& c, size_t stride) {
-  m.positions[c.kept] = c.kept_before;
-  for (uint32_t j = c.moves_end; j-- > c.moves_begin;) m.wedge_position[r.wedge_moves[j].wedge] = r.wedge_moves[j].old_position;
-  for (uint32_t j = c.wedges_end; j-- > c.wedges_begin;) {
-    const WedgeChange& wc = r.wedge_changes[j];
-    const float* a = &r.old_attributes[size_t(wc.old_slot) * stride];
-    size_t k = 0;
-    for (auto& set : m.uv) {
-      set[wc.wedge][0] = a[k++];
-      set[wc.wedge][1] = a[k++];
-    }
-    if (m.has_normals())
-      for (int q = 0; q < 3; ++q) m.normal[wc.wedge][q] = a[k++];
-    if (m.has_colors())
-      for (int q = 0; q < 4; ++q) m.color[wc.wedge][q] = a[k++];
-  }
-  for (uint32_t j = c.corners_end; j-- > c.corners_begin;) {
-    const CornerChange& cc = r.corner_changes[j];
-    m.triangles[cc.corner / 3][cc.corner % 3] = cc.old_wedge;
-  }
-}
-
 }  // namespace
 
 size_t ProgressiveMesh::faces_at(size_t k) const {
@@ -129,7 +106,7 @@ ProgressiveMesh progressive_from(const Asset& input, const DecimateResult& r) {
   pm.splits.reserve(n);
   for (size_t i = 0; i < n; ++i) {
     const Collapse& c = r.collapses[n - 1 - i];
-    undo_one(M, r, c, stride);
+    undo_collapse(M, r, c);
     VertexSplit s{};
     s.vertex = pmap[c.kept];
     s.vertex_position = c.kept_before;
