@@ -1136,13 +1136,20 @@ const char* stop_reason_name(StopReason r) {
   return "";
 }
 
-Mesh compact(const Mesh& m) {
+Mesh compact(const Mesh& m, CompactMaps* maps) {
   Mesh out;
   out.uv.resize(m.uv.size());
-  std::vector<uint32_t> wmap(m.wedge_count(), kNone), pmap(m.positions.size(), kNone);
+  CompactMaps local;
+  CompactMaps& cm = maps ? *maps : local;
+  cm.positions.assign(m.positions.size(), kNone);
+  cm.wedges.assign(m.wedge_count(), kNone);
+  cm.triangles.assign(m.triangles.size(), kNone);
+  std::vector<uint32_t>& wmap = cm.wedges;
+  std::vector<uint32_t>& pmap = cm.positions;
   for (size_t t = 0; t < m.triangles.size(); ++t) {
     const Tri& tri = m.triangles[t];
     if (tri[0] == kNone) continue;
+    cm.triangles[t] = uint32_t(out.triangles.size());
     Tri nt;
     for (int k = 0; k < 3; ++k) {
       uint32_t w = tri[k];

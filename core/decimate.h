@@ -140,6 +140,10 @@ void undo_collapse(Mesh& mesh, const DecimateResult& result, const Collapse& col
 Mesh undo_collapses(const DecimateResult& result, size_t count);
 
 // Drops dead triangles and unused wedges/positions (the order of what is kept is preserved).
-Mesh compact(const Mesh& mesh);
+// With `maps`, also says where each input position, wedge and triangle went (0xffffffff: dropped).
+struct CompactMaps {
+  std::vector<uint32_t> positions, wedges, triangles;
+};
+Mesh compact(const Mesh& mesh, CompactMaps* maps = nullptr);
 
 }  // namespace veneer::core

@@ -64,33 +64,14 @@ ProgressiveMesh progressive_from(const Asset& input, const DecimateResult& r) {
   pm.diagonal = bounding_box(input.mesh).diagonal();
 
   // base: the alive triangles, positions and wedges in first-use order
-  std::vector<uint32_t> pmap(F.positions.size(), kNone), wmap(F.wedge_count(), kNone), tmap(F.triangles.size(), kNone);
+  CompactMaps maps;
   Asset& base = pm.base;
   base = input;
-  base.mesh = Mesh{};
-  Mesh& B = base.mesh;
-  B.uv.resize(F.uv.size());
-  auto map_base_wedge = [&](uint32_t w) {
-    if (wmap[w] != kNone) return wmap[w];
-    uint32_t p = F.wedge_position[w];
-    if (pmap[p] == kNone) {
-      pmap[p] = uint32_t(B.positions.size());
-      B.positions.push_back(F.positions[p]);
-    }
-    wmap[w] = uint32_t(B.wedge_position.size());
-    B.wedge_position.push_back(pmap[p]);
-    for (size_t s = 0; s < F.uv.size(); ++s) B.uv[s].push_back(F.uv[s][w]);
-    if (F.has_normals()) B.normal.push_back(F.normal[w]);
-    if (F.has_colors()) B.color.push_back(F.color[w]);
-    return wmap[w];
-  };
-  for (uint32_t t = 0; t < F.triangles.size(); ++t) {
-    if (F.triangles[t][0] == kNone) continue;
-    tmap[t] = uint32_t(B.triangles.size());
-    B.triangles.push_back({map_base_wedge(F.triangles[t][0]), map_base_wedge(F.triangles[t][1]), map_base_wedge(F.triangles[t][2])});
-    B.triangle_material.push_back(F.triangle_material[t]);
-    B.triangle_part.push_back(F.triangle_part[t]);
-  }
+  base.mesh = compact(F, &maps);
+  const Mesh& B = base.mesh;
+  std::vector<uint32_t>& pmap = maps.positions;
+  std::vector<uint32_t>& wmap = maps.wedges;
+  std::vector<uint32_t>& tmap = maps.triangles;
 
   // the splits: undo the collapses one by one on a working copy and record the differences
   const size_t n = r.collapses.size();
