@@ -18,7 +18,6 @@ add_library(veneer_core STATIC
 target_link_libraries(veneer_core
   PUBLIC nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE veneer_warnings
-          OpenMeshTools OpenMeshCore
           TinyGLTF::TinyGLTF   # must precede draco::draco (DEPS.md: libdraco exports its own tinygltf)
           draco::draco         # shared only; never draco_static
           PkgConfig::STB Eigen3::Eigen)

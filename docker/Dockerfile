@@ -13,7 +13,7 @@ RUN cmake -S . -B /build -DCMAKE_BUILD_TYPE=Release -DVENEER_BUILD_TESTS=OFF -DV
 
 FROM debian:bookworm-slim AS runtime
 RUN apt-get update \
- && apt-get install -y --no-install-recommends libopenmesh1 libdraco7 libtinygltf2d libstb0 \
+ && apt-get install -y --no-install-recommends libdraco7 libtinygltf2d libstb0 \
       libcpp-httplib0.11 libssl3 zlib1g libbrotli1 ca-certificates \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --home /var/lib/veneer veneer
