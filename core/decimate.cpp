@@ -377,6 +377,8 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
     double lx = dot(vx, vx);
     V3 vu = pu - v3(mesh_.positions[v]);
     chord = lx > 0 ? dot(cross(vu, vx), cross(vu, vx)) / lx * inv_diag2_ : dot(vu, vu) * inv_diag2_;
+    // weighted like E_shape's total: moving the border of large faces costs more pixels
+    if (!opt_.paper) chord *= std::max(quadric_[u].w, 1e-30) / mean_weight_;
   }
   Quadric q = quadric_[u];
   q += quadric_[v];
