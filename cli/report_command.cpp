@@ -3,6 +3,7 @@
 // (the original and every level from the same two views) and an RMS-vs-faces plot.
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -115,7 +116,9 @@ int run_report(int argc, char** argv) {
     return 1;
   }
   const std::string dir = args.get_or("out", ".");
-  if (dir.find('\'') != std::string::npos || std::system(("mkdir -p '" + dir + "'").c_str()) != 0) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) {
     std::fprintf(stderr, "veneer report: cannot create %s\n", dir.c_str());
     return 1;
   }

@@ -2,6 +2,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <cstdlib>
 
 #include "cli/cli_util.h"
@@ -65,8 +66,9 @@ int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o)
   core::ProgressiveMesh pm = core::progressive_from(in, *r);
   double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::string dir = args.positional()[1];
-  std::string cmd = "mkdir -p '" + dir + "'";
-  if (dir.find('\'') != std::string::npos || std::system(cmd.c_str()) != 0) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) {
     std::fprintf(stderr, "veneer simplify: cannot create directory %s\n", dir.c_str());
     return 1;
   }

@@ -24,6 +24,21 @@ Vec3 Bounds::center() const {
   return {0.5f * (min[0] + max[0]), 0.5f * (min[1] + max[1]), 0.5f * (min[2] + max[2])};
 }
 
+Asset without_mesh(const Asset& a) {
+  Asset out;
+  out.parts = a.parts;
+  out.materials = a.materials;
+  out.textures = a.textures;
+  out.samplers = a.samplers;
+  out.images = a.images;
+  out.root_extensions = a.root_extensions;
+  out.extensions_used = a.extensions_used;
+  out.extensions_required = a.extensions_required;
+  out.source = a.source;
+  out.warnings = a.warnings;
+  return out;
+}
+
 Bounds bounding_box(const Mesh& mesh) {
   Bounds b;
   if (mesh.positions.empty()) return b;

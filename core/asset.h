@@ -104,4 +104,8 @@ struct Bounds {
 
 Bounds bounding_box(const Mesh& mesh);
 
+// A copy of everything in `asset` but its mesh (left empty): for results that carry a new mesh
+// with the input's materials, textures and parts, without copying the input mesh first.
+Asset without_mesh(const Asset& asset);
+
 }  // namespace veneer::core

@@ -1231,17 +1231,7 @@ Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& optio
     Status st = d.run(&r);
     if (!st.is_ok()) return st;
   }
-  // everything but the mesh as it was (copying the whole asset would copy the input mesh too)
-  r.asset.parts = input.parts;
-  r.asset.materials = input.materials;
-  r.asset.textures = input.textures;
-  r.asset.samplers = input.samplers;
-  r.asset.images = input.images;
-  r.asset.root_extensions = input.root_extensions;
-  r.asset.extensions_used = input.extensions_used;
-  r.asset.extensions_required = input.extensions_required;
-  r.asset.source = input.source;
-  r.asset.warnings = input.warnings;
+  r.asset = without_mesh(input);
   r.asset.mesh = compact(r.final_mesh);
   for (const MeshEdge& e : mesh_edges(r.asset.mesh))
     if (e.kind == EdgeKind::kSeam) ++r.seam_edges_out;

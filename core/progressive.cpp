@@ -66,7 +66,7 @@ ProgressiveMesh progressive_from(const Asset& input, const DecimateResult& r) {
   // base: the alive triangles, positions and wedges in first-use order
   CompactMaps maps;
   Asset& base = pm.base;
-  base = input;
+  base = without_mesh(input);
   base.mesh = compact(F, &maps);
   const Mesh& B = base.mesh;
   std::vector<uint32_t>& pmap = maps.positions;

@@ -14,20 +14,6 @@ namespace {
 
 using nlohmann::json;
 
-std::string base64(const std::vector<uint8_t>& bin) {
-  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string enc;
-  for (size_t i = 0; i < bin.size(); i += 3) {
-    uint32_t v = uint32_t(bin[i]) << 16 | (i + 1 < bin.size() ? uint32_t(bin[i + 1]) << 8 : 0) |
-                 (i + 2 < bin.size() ? bin[i + 2] : 0);
-    enc += t[(v >> 18) & 63];
-    enc += t[(v >> 12) & 63];
-    enc += i + 1 < bin.size() ? t[(v >> 6) & 63] : '=';
-    enc += i + 2 < bin.size() ? t[v & 63] : '=';
-  }
-  return enc;
-}
-
 // The cube as a self-contained .gltf: JSON plus its binary buffer, ready to break.
 struct Gltf {
   json doc;
@@ -50,14 +36,14 @@ struct Gltf {
       std::vector<uint8_t> bytes(g.bin.begin() + bv["byteOffset"].get<size_t>(),
                                  g.bin.begin() + bv["byteOffset"].get<size_t>() + bv["byteLength"].get<size_t>());
       im.erase("bufferView");
-      im["uri"] = "data:image/png;base64," + base64(bytes);
+      im["uri"] = "data:image/png;base64," + test::base64(bytes);
       im.erase("mimeType");
     }
     return g;
   }
   std::vector<uint8_t> bytes() const {
     json d = doc;
-    if (!d["buffers"][0].contains("uri")) d["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64(bin);
+    if (!d["buffers"][0].contains("uri")) d["buffers"][0]["uri"] = "data:application/octet-stream;base64," + test::base64(bin);
     std::string s = d.dump();
     return {s.begin(), s.end()};
   }

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 
 #include "core/io/export.h"
 #include "core/io/import.h"
@@ -36,7 +37,7 @@ TEST(Export, CubeRoundTripsThroughGlbExactly) {
 TEST(Export, GltfWithSideFilesRoundTrips) {
   core::Asset a = test::make_cube();
   std::string dir = test::output_dir() + "/gltf_side";
-  ASSERT_EQ(std::system(("mkdir -p " + dir).c_str()), 0);
+  std::filesystem::create_directories(dir);
   ASSERT_TRUE(core::export_file(a, dir + "/cube.gltf").is_ok());
   EXPECT_TRUE(test::exists(dir + "/cube.bin"));
   auto b = core::import_file(dir + "/cube.gltf");
@@ -53,7 +54,7 @@ TEST(Export, GltfWithSideFilesRoundTrips) {
 TEST(Export, ObjRoundTripKeepsTrianglesAndMaterials) {
   core::Asset a = test::make_cube();
   std::string dir = test::output_dir() + "/obj_side";
-  ASSERT_EQ(std::system(("mkdir -p " + dir).c_str()), 0);
+  std::filesystem::create_directories(dir);
   ASSERT_TRUE(core::export_file(a, dir + "/cube.obj").is_ok());
   auto b = core::import_file(dir + "/cube.obj");
   ASSERT_TRUE(b.is_ok()) << b.status().to_string();

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 
 #include "core/io/export.h"
@@ -62,8 +63,7 @@ TEST(Import, SpotObjWithExplicitTexture) {
 
 TEST(Import, ObjWithMtlNegativeIndicesAndQuads) {
   std::string dir = test::output_dir() + "/obj_quads";
-  std::string cmd = "mkdir -p " + dir;
-  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  std::filesystem::create_directories(dir);
   auto png = test::checker_png(8, 8, 2);
   std::ofstream(dir + "/t.png", std::ios::binary).write(reinterpret_cast<const char*>(png.data()), png.size());
   std::ofstream(dir + "/m.mtl") << "newmtl wood\nKd 0.5 0.4 0.3\nmap_Kd t.png\n";
@@ -99,16 +99,7 @@ TEST(Import, TriangleStripAndFanBecomeLists) {
   std::memcpy(bin.data(), pts, 60);
   uint8_t idx[5] = {0, 1, 3, 2, 4};  // a proper strip over the unit square
   std::memcpy(bin.data() + 60, idx, 5);
-  static const char* b64 = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string enc;
-  for (size_t i = 0; i < bin.size(); i += 3) {
-    uint32_t v = uint32_t(bin[i]) << 16 | (i + 1 < bin.size() ? uint32_t(bin[i + 1]) << 8 : 0) |
-                 (i + 2 < bin.size() ? bin[i + 2] : 0);
-    enc += b64[(v >> 18) & 63];
-    enc += b64[(v >> 12) & 63];
-    enc += i + 1 < bin.size() ? b64[(v >> 6) & 63] : '=';
-    enc += i + 2 < bin.size() ? b64[v & 63] : '=';
-  }
+  std::string enc = test::base64(bin);
   auto make = [&](int mode, int count) {
     return json_text + enc + R"("}],
     "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":60},{"buffer":0,"byteOffset":60,"byteLength":5}],

@@ -112,6 +112,20 @@ core::Asset make_tetrahedron() {
   return a;
 }
 
+std::string base64(const std::vector<uint8_t>& bin) {
+  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string enc;
+  for (size_t i = 0; i < bin.size(); i += 3) {
+    uint32_t v = uint32_t(bin[i]) << 16 | (i + 1 < bin.size() ? uint32_t(bin[i + 1]) << 8 : 0) |
+                 (i + 2 < bin.size() ? bin[i + 2] : 0);
+    enc += t[(v >> 18) & 63];
+    enc += t[(v >> 12) & 63];
+    enc += i + 1 < bin.size() ? t[(v >> 6) & 63] : '=';
+    enc += i + 2 < bin.size() ? t[v & 63] : '=';
+  }
+  return enc;
+}
+
 std::vector<std::vector<uint32_t>> canonical_triangles(const core::Mesh& m) {
   auto bits = [](float f) {
     uint32_t u;

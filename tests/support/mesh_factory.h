@@ -22,6 +22,9 @@ core::Asset make_grid(int n);
 // A regular tetrahedron, one material, no UVs.
 core::Asset make_tetrahedron();
 
+// Standard base64 (with padding), for data URIs in hand-built glTF files.
+std::string base64(const std::vector<uint8_t>& bytes);
+
 // Every triangle as its three corners' attribute bits (position, all UVs, normal, colour) plus
 // material, rotated so the smallest corner comes first, then sorted: equal for two meshes that
 // hold the same triangles whatever their numbering.
