@@ -9,5 +9,7 @@ int run_convert(int argc, char** argv);
 int run_eval(int argc, char** argv);
 int run_simplify(int argc, char** argv);
 int run_report(int argc, char** argv);
+int run_serve(int argc, char** argv);
+int run_build(int argc, char** argv);
 
 }  // namespace veneer::cli

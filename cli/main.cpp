@@ -19,6 +19,8 @@ const Command kCommands[] = {
     {"simplify", veneer::cli::run_simplify, "simplify IN OUT (--faces N | --ratio R) [--paper]: texture-preserving decimation"},
     {"report", veneer::cli::run_report, "report IN --out DIR: level table, contact sheet and RMS plot of the progressive record"},
     {"eval", veneer::cli::run_eval, "eval REFERENCE CANDIDATE: render both and score RMS luminance"},
+    {"build", veneer::cli::run_build, "build IN... --store DIR [-j N]: precompute store models from files, folders or @lists"},
+    {"serve", veneer::cli::run_serve, "serve --store DIR [--port 8080]: the HTTP LoD service"},
 };
 
 void usage(FILE* out) {

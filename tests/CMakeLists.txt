@@ -26,6 +26,23 @@ target_link_libraries(core_tests PRIVATE veneer_test_support veneer_warnings
   TinyGLTF::TinyGLTF draco::draco PkgConfig::STB GTest::gtest_main ${CMAKE_DL_LIBS})
 gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
+add_executable(proto_tests
+  proto/proto_test.cpp
+  proto/dbg_test.cpp
+  core/link_guard_test.cpp   # proto links draco: the binding must still be libtinygltf's
+)
+target_link_libraries(proto_tests PRIVATE veneer_proto veneer_test_support veneer_warnings
+  TinyGLTF::TinyGLTF GTest::gtest_main ${CMAKE_DL_LIBS})
+gtest_discover_tests(proto_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+# The HTTP service: store, build jobs, routes; a real server on 127.0.0.1 and a real client.
+add_executable(server_tests
+  server/store_test.cpp
+  server/http_test.cpp
+)
+target_link_libraries(server_tests PRIVATE veneer_server veneer_test_support veneer_warnings GTest::gtest_main)
+gtest_discover_tests(server_tests TEST_PREFIX "server." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
 # Exported files must pass the Khronos glTF validator (npm gltf-validator, installed by
 # scripts/install-deps into web/node_modules).
 find_program(NODE_EXECUTABLE node REQUIRED)

@@ -1,0 +1,743 @@
+// Every URL the service answers, in one place (cpp-httplib regex routes; captures in req.matches).
+//
+//   POST   /v1/models                         upload (token); 202 {id, status_url} / 200 if built
+//   GET    /v1/models?page=&per_page=         built models, paged
+//   GET    /v1/models/{id}                    manifest.json, or 202 {state, progress} while building
+//   DELETE /v1/models/{id}                    (token) 204
+//   GET    /v1/models/{id}/base               base.vnb
+//   GET    /v1/models/{id}/batches/{k}        batch-k.vns
+//   GET    /v1/models/{id}/stream?from=&to=|faces=   batches [from, to) in one chunked response
+//   GET    /v1/models/{id}/textures/{name}    an image file as uploaded
+//   GET    /v1/models/{id}/lod.glb?faces=N|level=NAME|ratio=R[&draco=1]
+//   GET    /v1/models/{id}/info               the server's index (levels with split counts, batches)
+//   GET    /healthz, /metrics, /v1/openapi.json
+//   GET    /, /web/<path>                     the static web viewer (ServiceOptions::web_dir)
+//   OPTIONS *                                 CORS preflight
+//
+// Errors are JSON {"code", "message"}; codes are core::status_code_name() for Status errors
+// (mapped to HTTP statuses by http_status() below, the one table) plus bad_request (400),
+// unauthorized (401), conflict (409), queue_full (503) and method/route not_found (404).
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+
+#include "core/io/import.h"
+#include "server/hash.h"
+#include "server/lod.h"
+#include "server/routes.h"
+
+namespace veneer::server {
+
+namespace {
+
+using httplib::Request;
+using httplib::Response;
+using Clock = std::chrono::steady_clock;
+
+// Per-request bookkeeping: httplib runs routing, the handler, the write and the logger for one
+// request on one thread, so a thread_local is the request's context.
+struct RequestContext {
+  Clock::time_point start;
+  const char* route = "unmatched";
+  uint64_t streamed = 0;  // bytes written by chunked providers
+};
+thread_local RequestContext t_request;
+
+// ---- the one table: Status codes to HTTP statuses ----
+int http_status(StatusCode code) {
+  switch (code) {
+    case StatusCode::kOk: return 200;
+    case StatusCode::kInvalidInput: return 422;
+    case StatusCode::kUnsupportedFormat: return 415;
+    case StatusCode::kUnsupportedVersion: return 415;
+    case StatusCode::kCorrupt: return 422;
+    case StatusCode::kTooLarge: return 413;
+    case StatusCode::kNotFound: return 404;
+    case StatusCode::kForbidden: return 403;
+    case StatusCode::kCancelled: return 503;
+    case StatusCode::kIoError: return 500;
+    case StatusCode::kInternal: return 500;
+  }
+  return 500;
+}
+
+int http_status_for_code_name(const std::string& name) {
+  for (StatusCode c : {StatusCode::kInvalidInput, StatusCode::kUnsupportedFormat, StatusCode::kUnsupportedVersion,
+                       StatusCode::kCorrupt, StatusCode::kTooLarge, StatusCode::kNotFound, StatusCode::kForbidden,
+                       StatusCode::kCancelled, StatusCode::kIoError, StatusCode::kInternal})
+    if (name == status_code_name(c)) return http_status(c);
+  return 500;
+}
+
+void send_json(Response& res, int status, const nlohmann::json& j) {
+  res.status = status;
+  res.set_content(j.dump(), "application/json");
+}
+
+void fail(Response& res, int status, const std::string& code, const std::string& message) {
+  res.set_header("Cache-Control", "no-store");
+  send_json(res, status, {{"code", code}, {"message", message}});
+}
+
+void fail(Response& res, const Status& st) { fail(res, http_status(st.code()), status_code_name(st.code()), st.message()); }
+
+bool constant_time_equal(const std::string& a, const std::string& b) {
+  size_t n = std::max(a.size(), b.size());
+  unsigned diff = unsigned(a.size() != b.size());
+  for (size_t i = 0; i < n; ++i) {
+    unsigned char x = i < a.size() ? static_cast<unsigned char>(a[i]) : 0;
+    unsigned char y = i < b.size() ? static_cast<unsigned char>(b[i]) : 0;
+    diff |= unsigned(x ^ y);
+  }
+  return diff == 0;
+}
+
+// True when the request may write; otherwise answers 401 (no credentials) or 403 (wrong ones).
+bool authorized(const Service::Impl& ctx, const Request& req, Response& res) {
+  if (ctx.options.token.empty()) return true;
+  std::string auth = req.get_header_value("Authorization");
+  if (auth.rfind("Bearer ", 0) != 0) {
+    res.set_header("WWW-Authenticate", "Bearer realm=\"veneer\"");
+    fail(res, 401, "unauthorized", "this server needs 'Authorization: Bearer <token>' for writes");
+    return false;
+  }
+  if (!constant_time_equal(auth.substr(7), ctx.options.token)) {
+    fail(res, 403, status_code_name(StatusCode::kForbidden), "wrong token");
+    return false;
+  }
+  return true;
+}
+
+std::string mime_type(const std::string& name) {
+  size_t dot = name.find_last_of('.');
+  std::string ext = dot == std::string::npos ? "" : name.substr(dot + 1);
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  static const std::map<std::string, std::string> types = {
+      {"html", "text/html; charset=utf-8"}, {"htm", "text/html; charset=utf-8"}, {"js", "text/javascript"},
+      {"mjs", "text/javascript"},           {"css", "text/css"},                 {"json", "application/json"},
+      {"wasm", "application/wasm"},         {"png", "image/png"},                {"jpg", "image/jpeg"},
+      {"jpeg", "image/jpeg"},               {"webp", "image/webp"},              {"ktx2", "image/ktx2"},
+      {"svg", "image/svg+xml"},             {"glb", "model/gltf-binary"},        {"gltf", "model/gltf+json"},
+      {"txt", "text/plain; charset=utf-8"}, {"map", "application/json"},         {"ico", "image/x-icon"},
+      {"vnb", "application/octet-stream"},  {"vns", "application/octet-stream"}};
+  auto it = types.find(ext);
+  return it == types.end() ? "application/octet-stream" : it->second;
+}
+
+// If-None-Match holds `etag` (or "*"); weak comparison as RFC 9110 asks for this header.
+bool etag_matches(const Request& req, const std::string& etag) {
+  if (!req.has_header("If-None-Match")) return false;
+  std::string v = req.get_header_value("If-None-Match");
+  if (v.find('*') != std::string::npos) return true;
+  size_t p = 0;
+  while (p < v.size()) {
+    size_t comma = v.find(',', p);
+    std::string item = v.substr(p, comma == std::string::npos ? std::string::npos : comma - p);
+    p = comma == std::string::npos ? v.size() : comma + 1;
+    size_t b = item.find_first_not_of(" \t"), e = item.find_last_not_of(" \t");
+    if (b == std::string::npos) continue;
+    item = item.substr(b, e - b + 1);
+    if (item.rfind("W/", 0) == 0) item = item.substr(2);
+    if (item == etag) return true;
+  }
+  return false;
+}
+
+constexpr const char* kImmutable = "public, max-age=31536000, immutable";
+
+// Sends bytes with a strong ETag; 304 when the client has them. httplib applies Range headers
+// to set_content bodies (206 with Content-Range) when the status is left unset.
+void send_bytes(const Request& req, Response& res, const std::string& etag, std::vector<uint8_t>&& bytes,
+                const std::string& type, const char* cache_control) {
+  res.set_header("ETag", etag);
+  res.set_header("Cache-Control", cache_control);
+  res.set_header("Accept-Ranges", "bytes");
+  if (etag_matches(req, etag)) {
+    res.status = 304;
+    return;
+  }
+  res.set_content(reinterpret_cast<const char*>(bytes.data()), bytes.size(), type);
+}
+
+// Serves a file of the store (content-addressed: immutable).
+void serve_stored(Service::Impl& ctx, const Request& req, Response& res, const std::string& id, const std::string& rel,
+                  const std::string& type, const char* cache_control = kImmutable) {
+  const std::string path = ctx.store->path(id, rel);
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) {
+    fail(res, 404, "not_found", "no such file: " + rel);
+    return;
+  }
+  const int64_t mtime = int64_t(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
+  std::string etag = ctx.etags.lookup(path, uint64_t(st.st_size), mtime);
+  if (!etag.empty() && etag_matches(req, etag)) {
+    res.set_header("ETag", etag);
+    res.set_header("Cache-Control", cache_control);
+    res.status = 304;
+    return;
+  }
+  auto bytes = read_whole_file(path);
+  if (!bytes.is_ok()) {
+    fail(res, bytes.status());
+    return;
+  }
+  if (etag.empty()) etag = ctx.etags.get_or_hash(path, uint64_t(st.st_size), mtime, *bytes);
+  send_bytes(req, res, etag, std::move(*bytes), type, cache_control);
+}
+
+std::multimap<std::string, std::string> params_of(const Request& req) {
+  return std::multimap<std::string, std::string>(req.params.begin(), req.params.end());
+}
+
+// Parses a decimal query value; false (and a 400) on garbage.
+bool query_size(const Request& req, Response& res, const char* key, size_t fallback, size_t& out) {
+  out = fallback;
+  if (!req.has_param(key)) return true;
+  std::string v = req.get_param_value(key);
+  if (v.empty() || v.size() > 12 || v.find_first_not_of("0123456789") != std::string::npos) {
+    fail(res, 400, "bad_request", std::string(key) + " must be a non-negative integer");
+    return false;
+  }
+  out = size_t(std::strtoull(v.c_str(), nullptr, 10));
+  return true;
+}
+
+// The model id of the route's first capture, validated; answers 400 otherwise.
+bool model_id(const Request& req, Response& res, std::string& id) {
+  id = req.matches.size() > 1 ? std::string(req.matches[1]) : "";
+  if (!valid_id(id)) {
+    fail(res, 400, "bad_request", "a model id is 32 lower-case hex characters");
+    return false;
+  }
+  return true;
+}
+
+// Answers 404 (unknown) or 202/failed status when the model is not complete.
+bool require_ready(Service::Impl& ctx, Response& res, const std::string& id) {
+  ModelStatus s = ctx.store->status(id);
+  if (s.state == ModelState::kReady) return true;
+  if (s.state == ModelState::kMissing) fail(res, 404, "not_found", "no model " + id);
+  else fail(res, 404, "not_found", "model " + id + " is " + model_state_name(s.state) + ", not built");
+  return false;
+}
+
+nlohmann::json status_json(Service::Impl& ctx, const std::string& id, const ModelStatus& s) {
+  nlohmann::json j = {{"id", id}, {"state", model_state_name(s.state)}, {"status_url", "/v1/models/" + id}};
+  double p = ctx.builds->progress(id);
+  j["progress"] = p >= 0 ? p : s.progress;
+  return j;
+}
+
+std::string now_iso() {
+  std::time_t t = std::time(nullptr);
+  std::tm tm;
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+std::string log_escape(const std::string& s) {
+  std::string out;
+  for (char c : s.substr(0, 512)) {
+    unsigned char u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u == 0x7f || c == '"' || c == '\\') {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\x%02x", u);
+      out += b;
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+bool origin_allowed(const Service::Impl& ctx, const std::string& origin) {
+  if (origin.empty()) return false;
+  for (const std::string& o : ctx.options.cors)
+    if (o == "*" || o == origin) return true;
+  return false;
+}
+
+// ---- handlers ----
+
+void post_model(Service::Impl& ctx, const Request& req, Response& res) {
+  if (!authorized(ctx, req, res)) return;
+  auto options = build_options_from_query(params_of(req));
+  if (!options.is_ok()) return fail(res, 400, "bad_request", options.status().message());
+  if (req.body.empty()) return fail(res, 400, "bad_request", "empty body: send the model file as the request body");
+  std::vector<uint8_t> bytes(req.body.begin(), req.body.end());
+  std::string hint = req.has_param("name") ? req.get_param_value("name") : "";
+  core::FileFormat format = core::detect_format(bytes.data(), bytes.size(), hint);
+  if (format == core::FileFormat::kUnknown)
+    return fail(res, 415, status_code_name(StatusCode::kUnsupportedFormat),
+                "not a GLB, self-contained glTF or OBJ file");
+  const std::string canonical = options->canonical();
+  const std::string id = make_model_id(bytes.data(), bytes.size(), canonical);
+  const std::string status_url = "/v1/models/" + id;
+  ModelStatus s = ctx.store->status(id);
+  if (s.state == ModelState::kReady) {
+    return send_json(res, 200, {{"id", id}, {"state", "ready"}, {"status_url", status_url}});
+  }
+  if (ctx.builds->active(id)) {
+    res.set_header("Location", status_url);
+    return send_json(res, 202, status_json(ctx, id, ctx.store->status(id)));
+  }
+  // Parse now so a broken file gets the importer's message at once (the build imports again
+  // from the stored source, which is what lets it resume after a restart).
+  auto asset = import_upload(bytes, format);
+  if (!asset.is_ok()) {
+    const Status& st = asset.status();
+    int http = st.code() == StatusCode::kUnsupportedFormat ? 415 : st.code() == StatusCode::kTooLarge ? 413 : 422;
+    return fail(res, http, status_code_name(st.code()), st.message());
+  }
+  asset = core::Asset{};
+  if (ctx.builds->queued() >= ctx.options.queue_capacity) {
+    res.set_header("Retry-After", "10");
+    return fail(res, 503, "queue_full", "the build queue is full; retry later");
+  }
+  Status st = ctx.store->create_model(id);
+  if (st.is_ok()) {
+    ModelStatus q;
+    q.state = ModelState::kQueued;
+    q.options = canonical;
+    q.format = format_extension(format);
+    st = ctx.store->set_status(id, q);
+  }
+  if (st.is_ok()) st = ctx.store->write_file(id, std::string("source.") + format_extension(format), bytes.data(), bytes.size());
+  if (!st.is_ok()) return fail(res, st);
+  if (ctx.builds->submit(id) == BuildQueue::Submit::kFull) {
+    Status r = ctx.store->remove(id);
+    (void)r;
+    res.set_header("Retry-After", "10");
+    return fail(res, 503, "queue_full", "the build queue is full; retry later");
+  }
+  res.set_header("Location", status_url);
+  send_json(res, 202, status_json(ctx, id, ctx.store->status(id)));
+}
+
+void list_models(Service::Impl& ctx, const Request& req, Response& res) {
+  size_t page, per_page;
+  if (!query_size(req, res, "page", 1, page) || !query_size(req, res, "per_page", 50, per_page)) return;
+  if (page < 1 || per_page < 1 || per_page > 1000) return fail(res, 400, "bad_request", "page >= 1, per_page in 1..1000");
+  std::vector<std::string> ids = ctx.store->list_ready();
+  nlohmann::json models = nlohmann::json::array();
+  for (size_t i = (page - 1) * per_page; i < ids.size() && i < page * per_page; ++i) {
+    nlohmann::json m = {{"id", ids[i]}, {"url", "/v1/models/" + ids[i]}};
+    auto info = ctx.store->read_json(ids[i], "info.json");
+    if (info.is_ok()) {
+      m["faces"] = info->value("faces", size_t(0));
+      m["batches"] = (*info)["batches"].is_array() ? (*info)["batches"].size() : 0;
+    }
+    models.push_back(m);
+  }
+  res.set_header("Cache-Control", "no-cache");
+  send_json(res, 200, {{"models", models}, {"page", page}, {"per_page", per_page}, {"total", ids.size()}});
+}
+
+void get_model(Service::Impl& ctx, const Request& req, Response& res) {
+  std::string id;
+  if (!model_id(req, res, id)) return;
+  ModelStatus s = ctx.store->status(id);
+  switch (s.state) {
+    case ModelState::kReady: return serve_stored(ctx, req, res, id, "manifest.json", "application/json");
+    case ModelState::kMissing: return fail(res, 404, "not_found", "no model " + id);
+    case ModelState::kFailed: {
+      res.set_header("Cache-Control", "no-store");
+      nlohmann::json j = status_json(ctx, id, s);
+      j["code"] = s.code.empty() ? "internal" : s.code;
+      j["message"] = s.reason;
+      return send_json(res, http_status_for_code_name(s.code), j);
+    }
+    case ModelState::kQueued:
+    case ModelState::kRunning:
+      res.set_header("Cache-Control", "no-store");
+      res.set_header("Retry-After", "1");
+      return send_json(res, 202, status_json(ctx, id, s));
+  }
+}
+
+void delete_model(Service::Impl& ctx, const Request& req, Response& res) {
+  if (!authorized(ctx, req, res)) return;
+  std::string id;
+  if (!model_id(req, res, id)) return;
+  if (ctx.builds->active(id)) return fail(res, 409, "conflict", "model " + id + " is building; delete it when done");
+  Status st = ctx.store->remove(id);
+  if (!st.is_ok()) return fail(res, st);
+  res.status = 204;
+}
+
+void get_base(Service::Impl& ctx, const Request& req, Response& res) {
+  std::string id;
+  if (!model_id(req, res, id) || !require_ready(ctx, res, id)) return;
+  serve_stored(ctx, req, res, id, "base.vnb", "application/octet-stream");
+}
+
+void get_info(Service::Impl& ctx, const Request& req, Response& res) {
+  std::string id;
+  if (!model_id(req, res, id) || !require_ready(ctx, res, id)) return;
+  serve_stored(ctx, req, res, id, "info.json", "application/json");
+}
+
+std::string batch_name(size_t k) {
+  char name[32];
+  std::snprintf(name, sizeof name, "batch-%05zu.vns", k);
+  return name;
+}
+
+// The model's batch count from info.json (answers the error itself on failure).
+bool batch_count(Service::Impl& ctx, Response& res, const std::string& id, nlohmann::json& info, size_t& count) {
+  auto j = ctx.store->read_json(id, "info.json");
+  if (!j.is_ok()) {
+    fail(res, j.status());
+    return false;
+  }
+  info = std::move(*j);
+  count = info["batches"].is_array() ? info["batches"].size() : 0;
+  return true;
+}
+
+void get_batch(Service::Impl& ctx, const Request& req, Response& res) {
+  std::string id;
+  if (!model_id(req, res, id) || !require_ready(ctx, res, id)) return;
+  std::string ks = req.matches[2];
+  if (ks.size() > 9) return fail(res, 404, "not_found", "no batch " + ks);
+  size_t k = size_t(std::strtoull(ks.c_str(), nullptr, 10));
+  if (!ctx.store->exists(id, batch_name(k))) return fail(res, 404, "not_found", "no batch " + ks);
+  serve_stored(ctx, req, res, id, batch_name(k), "application/octet-stream");
+}
+
+void get_stream(Service::Impl& ctx, const Request& req, Response& res) {
+  std::string id;
+  if (!model_id(req, res, id) || !require_ready(ctx, res, id)) return;
+  nlohmann::json info;
+  size_t count;
+  if (!batch_count(ctx, res, id, info, count)) return;
+  size_t from, to;
+  if (!query_size(req, res, "from", 0, from) || !query_size(req, res, "to", count, to)) return;
+  if (req.has_param("faces")) {
+    if (req.has_param("to")) return fail(res, 400, "bad_request", "give to= or faces=, not both");
+    size_t faces;
+    if (!query_size(req, res, "faces", 0, faces)) return;
+    // up to the first batch that reaches `faces` (all of them when none does)
+    to = count;
+    for (size_t b = 0; b < count; ++b)
+      if (info["batches"][b].value("faces_end", size_t(0)) >= faces) {
+        to = b + 1;
+        break;
+      }
+  }
+  if (from > to || to > count)
+    return fail(res, 400, "bad_request",
+                "need 0 <= from <= to <= " + std::to_string(count) + " (batches [from, to) are sent)");
+  std::vector<std::string> files;
+  uint64_t total = 0;
+  for (size_t b = from; b < to; ++b) {
+    files.push_back(ctx.store->path(id, batch_name(b)));
+    total += info["batches"][b].value("bytes", uint64_t(0));
+  }
+  res.set_header("Cache-Control", kImmutable);
+  res.set_header("X-Veneer-Batches", std::to_string(from) + "-" + std::to_string(to));
+  res.set_header("X-Veneer-Bytes", std::to_string(total));
+  auto next = std::make_shared<size_t>(0);
+  res.set_chunked_content_provider("application/octet-stream", [files, next](size_t, httplib::DataSink& sink) {
+    if (*next >= files.size()) {
+      sink.done();
+      return true;
+    }
+    auto bytes = read_whole_file(files[(*next)++]);
+    if (!bytes.is_ok()) return false;  // aborts the response: the client sees a truncated stream
+    t_request.streamed += bytes->size();
+    return sink.write(reinterpret_cast<const char*>(bytes->data()), bytes->size());
+  });
+}
+
+void get_texture(Service::Impl& ctx, const Request& req, Response& res) {
+  std::string id;
+  if (!model_id(req, res, id)) return;
+  std::string name = req.matches[2];
+  if (!valid_file_name(name)) return fail(res, 400, "bad_request", "bad texture name");
+  if (!require_ready(ctx, res, id)) return;
+  serve_stored(ctx, req, res, id, "textures/" + name, mime_type(name));
+}
+
+void get_lod(Service::Impl& ctx, const Request& req, Response& res) {
+  std::string id;
+  if (!model_id(req, res, id) || !require_ready(ctx, res, id)) return;
+  auto info = ctx.store->read_json(id, "info.json");
+  if (!info.is_ok()) return fail(res, info.status());
+  auto r = parse_lod_request(params_of(req), *info);
+  if (!r.is_ok()) {
+    if (r.status().code() == StatusCode::kNotFound) return fail(res, r.status());
+    return fail(res, 400, "bad_request", r.status().message());
+  }
+  const std::string name = lod_cache_name(*r, *info);
+  if (ctx.store->exists(id, name)) return serve_stored(ctx, req, res, id, name, "model/gltf-binary");
+  auto glb = materialize_lod(*ctx.store, id, *r);
+  if (!glb.is_ok()) return fail(res, glb.status());
+  size_t cached = 0;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(ctx.store->model_dir(id), ec))
+    if (e.path().filename().string().rfind("lod-", 0) == 0) ++cached;
+  if (cached < kMaxCachedLods) {
+    Status st = ctx.store->write_file(id, name, glb->data(), glb->size());
+    (void)st;  // the cache is an optimization: serve the bytes anyway
+  }
+  std::string etag = "\"" + hash_hex(glb->data(), glb->size()) + "\"";
+  send_bytes(req, res, etag, std::move(*glb), "model/gltf-binary", kImmutable);
+}
+
+void get_health(Service::Impl& ctx, const Request&, Response& res) {
+  res.set_header("Cache-Control", "no-store");
+  send_json(res, 200, {{"status", "ok"}, {"builds_queued", ctx.builds->queued()}, {"builds_running", ctx.builds->running()}});
+}
+
+uint64_t store_size(Service::Impl& ctx) {
+  std::lock_guard<std::mutex> lock(ctx.size_mu);
+  double now = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+  if (now - ctx.size_time > 10) {  // walking the store is not free: at most every 10 s
+    ctx.size_cached = ctx.store->size_bytes();
+    ctx.size_time = now;
+  }
+  return ctx.size_cached;
+}
+
+void get_metrics(Service::Impl& ctx, const Request&, Response& res) {
+  std::vector<Metrics::Gauge> g = {
+      {"veneer_builds_queued", "Builds waiting for a worker.", "gauge", double(ctx.builds->queued())},
+      {"veneer_builds_running", "Builds running now.", "gauge", double(ctx.builds->running())},
+      {"veneer_builds_failed_total", "Builds that failed since start.", "counter", double(ctx.builds->failed_total())},
+      {"veneer_builds_completed_total", "Builds that completed since start.", "counter",
+       double(ctx.builds->completed_total())},
+      {"veneer_store_bytes", "Bytes of every file in the store (refreshed every 10 s).", "gauge", double(store_size(ctx))},
+  };
+  res.set_header("Cache-Control", "no-store");
+  res.set_content(ctx.metrics.render(g), "text/plain; version=0.0.4");
+}
+
+nlohmann::json openapi() {
+  using nlohmann::json;
+  json id_param = {{"name", "id"}, {"in", "path"}, {"required", true},
+                   {"schema", {{"type", "string"}, {"pattern", "^[0-9a-f]{32}$"}}}};
+  json error = {{"description", "error"},
+                {"content", {{"application/json", {{"schema", {{"$ref", "#/components/schemas/Error"}}}}}}}};
+  json bin = {{"description", "bytes (ETag, Range, immutable caching)"},
+              {"content", {{"application/octet-stream", json::object()}}}};
+  auto q = [](const char* name, const char* type, const char* desc) {
+    return json{{"name", name}, {"in", "query"}, {"required", false}, {"description", desc}, {"schema", {{"type", type}}}};
+  };
+  json paths = json::object();
+  paths["/v1/models"] = {
+      {"post",
+       {{"summary", "Upload a model (GLB, self-contained glTF or OBJ) and queue its build"},
+        {"security", json::array({{{"bearer", json::array()}}})},
+        {"parameters", json::array({q("base_faces", "integer", "base mesh size (0: max(256, faces/100))"),
+                                    q("paper", "boolean", "decimate with the paper's method"),
+                                    q("batch_bytes", "integer", "target batch size"),
+                                    q("name", "string", "file name hint for format detection")})},
+        {"requestBody", {{"required", true}, {"content", {{"application/octet-stream", json::object()}}}}},
+        {"responses",
+         {{"200", {{"description", "already built"}}},
+          {"202", {{"description", "queued: {id, state, progress, status_url}"}}},
+          {"400", error}, {"401", error}, {"403", error}, {"413", error}, {"415", error}, {"422", error}, {"503", error}}}}},
+      {"get",
+       {{"summary", "List built models"},
+        {"parameters", json::array({q("page", "integer", "1-based"), q("per_page", "integer", "1..1000, default 50")})},
+        {"responses", {{"200", {{"description", "{models: [{id, url, faces, batches}], page, per_page, total}"}}}}}}}};
+  paths["/v1/models/{id}"] = {
+      {"parameters", json::array({id_param})},
+      {"get",
+       {{"summary", "The manifest (proto/FORMAT.md), or the build status"},
+        {"responses",
+         {{"200", {{"description", "manifest.json"}}},
+          {"202", {{"description", "building: {id, state, progress}"}}},
+          {"304", {{"description", "not modified"}}}, {"404", error}, {"422", error}}}}},
+      {"delete",
+       {{"summary", "Delete a model"},
+        {"security", json::array({{{"bearer", json::array()}}})},
+        {"responses", {{"204", {{"description", "deleted"}}}, {"401", error}, {"403", error}, {"404", error}, {"409", error}}}}}};
+  paths["/v1/models/{id}/base"] = {{"parameters", json::array({id_param})},
+                                   {"get", {{"summary", "base.vnb"}, {"responses", {{"200", bin}, {"404", error}}}}}};
+  paths["/v1/models/{id}/batches/{k}"] = {
+      {"parameters", json::array({id_param, {{"name", "k"}, {"in", "path"}, {"required", true}, {"schema", {{"type", "integer"}}}}})},
+      {"get", {{"summary", "batch-k.vns"}, {"responses", {{"200", bin}, {"404", error}}}}}};
+  paths["/v1/models/{id}/stream"] = {
+      {"parameters", json::array({id_param, q("from", "integer", "first batch (default 0)"),
+                                  q("to", "integer", "one past the last batch (default: all)"),
+                                  q("faces", "integer", "instead of to: up to the first batch reaching N faces")})},
+      {"get", {{"summary", "Batches [from, to) concatenated, chunked"}, {"responses", {{"200", bin}, {"400", error}}}}}};
+  paths["/v1/models/{id}/textures/{name}"] = {
+      {"parameters", json::array({id_param, {{"name", "name"}, {"in", "path"}, {"required", true},
+                                             {"schema", {{"type", "string"}, {"pattern", "^[A-Za-z0-9._-]+$"}}}}})},
+      {"get", {{"summary", "A texture image as uploaded"}, {"responses", {{"200", bin}, {"404", error}}}}}};
+  paths["/v1/models/{id}/lod.glb"] = {
+      {"parameters", json::array({id_param, q("faces", "integer", "largest level with at most N faces"),
+                                  q("level", "string", "a level name of the manifest (full, 50%, 50pct, base)"),
+                                  q("ratio", "number", "faces = ratio * full faces"),
+                                  q("draco", "boolean", "KHR_draco_mesh_compression")})},
+      {"get",
+       {{"summary", "A standard GLB of one level"},
+        {"responses", {{"200", {{"description", "GLB"}, {"content", {{"model/gltf-binary", json::object()}}}}}, {"400", error}, {"404", error}}}}}};
+  paths["/v1/models/{id}/info"] = {{"parameters", json::array({id_param})},
+                                   {"get", {{"summary", "The server's index: levels with split counts, batches"},
+                                            {"responses", {{"200", {{"description", "info.json"}}}}}}}};
+  paths["/healthz"] = {{"get", {{"summary", "Liveness"}, {"responses", {{"200", {{"description", "ok"}}}}}}}};
+  paths["/metrics"] = {{"get", {{"summary", "Prometheus metrics"}, {"responses", {{"200", {{"description", "text"}}}}}}}};
+  return {{"openapi", "3.0.3"},
+          {"info", {{"title", "Veneer LoD service"}, {"version", "1"}}},
+          {"paths", paths},
+          {"components",
+           {{"securitySchemes", {{"bearer", {{"type", "http"}, {"scheme", "bearer"}}}}},
+            {"schemas",
+             {{"Error",
+               {{"type", "object"},
+                {"required", json::array({"code", "message"})},
+                {"properties", {{"code", {{"type", "string"}}}, {"message", {{"type", "string"}}}}}}}}}}}};
+}
+
+void get_openapi(Service::Impl&, const Request&, Response& res) {
+  static const std::string doc = openapi().dump(1);
+  res.set_header("Cache-Control", "no-cache");
+  res.set_content(doc, "application/json");
+}
+
+// A path under the web directory: components of [A-Za-z0-9._-], none "." or ".." or hidden.
+bool safe_web_path(const std::string& rel) {
+  if (rel.empty() || rel.size() > 1024) return false;
+  size_t p = 0;
+  while (p <= rel.size()) {
+    size_t slash = rel.find('/', p);
+    std::string part = rel.substr(p, slash == std::string::npos ? std::string::npos : slash - p);
+    if (part.empty() || part[0] == '.') return false;
+    for (char c : part)
+      if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-' || c == '@')) return false;
+    if (slash == std::string::npos) break;
+    p = slash + 1;
+  }
+  return true;
+}
+
+void serve_web(Service::Impl& ctx, const Request& req, Response& res, const std::string& rel) {
+  if (ctx.options.web_dir.empty()) return fail(res, 404, "not_found", "no web viewer configured (--web DIR)");
+  if (!safe_web_path(rel)) return fail(res, 400, "bad_request", "bad path");
+  const std::string path = ctx.options.web_dir + "/" + rel;
+  auto bytes = read_whole_file(path);
+  if (!bytes.is_ok()) return fail(res, 404, "not_found", "no such file: " + rel);
+  std::string etag = "\"" + hash_hex(bytes->data(), bytes->size()) + "\"";
+  send_bytes(req, res, etag, std::move(*bytes), mime_type(rel), "no-cache");
+}
+
+}  // namespace
+
+std::string EtagCache::lookup(const std::string& path, uint64_t size, int64_t mtime_ns) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = entries_.find(path);
+  if (it == entries_.end() || it->second.size != size || it->second.mtime_ns != mtime_ns) return "";
+  return it->second.etag;
+}
+
+std::string EtagCache::get_or_hash(const std::string& path, uint64_t size, int64_t mtime_ns,
+                                   const std::vector<uint8_t>& bytes) {
+  std::string etag = "\"" + hash_hex(bytes.data(), bytes.size()) + "\"";
+  std::lock_guard<std::mutex> lock(mu_);
+  if (entries_.size() > 200000) entries_.clear();
+  entries_[path] = {size, mtime_ns, etag};
+  return etag;
+}
+
+void install_routes(Service::Impl& ctx) {
+  httplib::Server& svr = ctx.http;
+  using Handler = void (*)(Service::Impl&, const Request&, Response&);
+  auto wrap = [&ctx](const char* route, Handler h) {
+    return [&ctx, route, h](const Request& req, Response& res) {
+      t_request.route = route;
+      try {
+        h(ctx, req, res);
+      } catch (const std::exception& e) {
+        fail(res, 500, "internal", e.what());
+      }
+    };
+  };
+  const std::string id = "([^/]+)";
+  svr.Post("/v1/models", wrap("models_post", post_model));
+  svr.Get("/v1/models", wrap("models_list", list_models));
+  svr.Get("/v1/models/" + id, wrap("model_get", get_model));
+  svr.Delete("/v1/models/" + id, wrap("model_delete", delete_model));
+  svr.Get("/v1/models/" + id + "/base", wrap("model_base", get_base));
+  svr.Get("/v1/models/" + id + "/info", wrap("model_info", get_info));
+  svr.Get("/v1/models/" + id + "/batches/([0-9]+)", wrap("model_batch", get_batch));
+  svr.Get("/v1/models/" + id + "/stream", wrap("model_stream", get_stream));
+  svr.Get("/v1/models/" + id + "/textures/([^/]+)", wrap("model_texture", get_texture));
+  svr.Get("/v1/models/" + id + "/lod\\.glb", wrap("model_lod", get_lod));
+  svr.Get("/healthz", wrap("healthz", get_health));
+  svr.Get("/metrics", wrap("metrics", get_metrics));
+  svr.Get("/v1/openapi\\.json", wrap("openapi", get_openapi));
+  svr.Get("/", [&ctx](const Request& req, Response& res) {
+    t_request.route = "web";
+    serve_web(ctx, req, res, "index.html");
+  });
+  svr.Get("/web/(.+)", [&ctx](const Request& req, Response& res) {
+    t_request.route = "web";
+    serve_web(ctx, req, res, req.matches[1]);
+  });
+  svr.Options("(.*)", [](const Request&, Response& res) {
+    t_request.route = "preflight";
+    res.status = 204;
+  });
+
+  svr.set_pre_routing_handler([](const Request&, Response&) {
+    t_request = RequestContext{};
+    t_request.start = Clock::now();
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
+  // Runs for every response (routed or not) before it is written: CORS headers.
+  svr.set_post_routing_handler([&ctx](const Request& req, Response& res) {
+    std::string origin = req.get_header_value("Origin");
+    if (!origin_allowed(ctx, origin)) return;
+    bool any = std::find(ctx.options.cors.begin(), ctx.options.cors.end(), "*") != ctx.options.cors.end();
+    res.set_header("Access-Control-Allow-Origin", any ? "*" : origin);
+    if (!any) res.set_header("Vary", "Origin");
+    res.set_header("Access-Control-Expose-Headers", "ETag, Content-Length, Content-Range, Location, Retry-After, X-Veneer-Batches");
+    if (req.method == "OPTIONS") {
+      res.set_header("Access-Control-Allow-Methods", "GET, POST, DELETE, OPTIONS");
+      res.set_header("Access-Control-Allow-Headers", "Authorization, Content-Type, Range, If-None-Match");
+      res.set_header("Access-Control-Max-Age", "600");
+    }
+  });
+  // Unrouted and httplib-generated errors (404, 413, 400...) get the JSON error shape too.
+  svr.set_error_handler(httplib::Server::HandlerWithResponse([](const Request&, Response& res) {
+    if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+    const char* code = res.status == 404 ? "not_found"
+                       : res.status == 413 ? "too_large"
+                       : res.status == 416 ? "bad_request"
+                       : res.status >= 500 ? "internal" : "bad_request";
+    std::string message = res.status == 404 ? "no such route"
+                          : res.status == 413 ? "upload larger than the server's --max-upload"
+                                              : "request refused (" + std::to_string(res.status) + ")";
+    res.set_content(nlohmann::json{{"code", code}, {"message", message}}.dump(), "application/json");
+    return httplib::Server::HandlerResponse::Handled;
+  }));
+  svr.set_exception_handler([](const Request&, Response& res, std::exception_ptr) {
+    fail(res, 500, "internal", "unexpected error");
+  });
+  svr.set_logger([&ctx](const Request& req, const Response& res) {
+    double secs = std::chrono::duration<double>(Clock::now() - t_request.start).count();
+    if (t_request.start == Clock::time_point{}) secs = 0;
+    uint64_t bytes = res.body.size() + t_request.streamed;
+    ctx.metrics.record(t_request.route, res.status, secs, bytes);
+    if (ctx.options.log) {
+      std::fprintf(ctx.options.log, "%s method=%s path=\"%s\" status=%d bytes=%llu ms=%.2f route=%s\n", now_iso().c_str(),
+                   req.method.c_str(), log_escape(req.path).c_str(), res.status, static_cast<unsigned long long>(bytes),
+                   secs * 1000, t_request.route);
+      std::fflush(ctx.options.log);
+    }
+    t_request = RequestContext{};
+  });
+}
+
+}  // namespace veneer::server

@@ -1,0 +1,518 @@
+// The HTTP service end to end: a real server on 127.0.0.1 and a real httplib client.
+// Upload -> poll -> manifest -> base + every batch -> rebuild with proto + core::refine, equal
+// to lod.glb at the same level and to the original at the full level; caching headers; every
+// error status; auth; path traversal; restart after a crash.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+
+#include "core/refine.h"
+#include "proto/proto.h"
+#include "server/store.h"
+#include "tests/server/server_fixture.h"
+#include "tests/support/mesh_factory.h"
+
+namespace veneer {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using test::RunningServer;
+
+server::ServiceOptions options_for(const test::TempDir& dir) {
+  server::ServiceOptions o;
+  o.store = dir.path + "/store";
+  o.threads = 4;
+  o.build_workers = 2;
+  return o;
+}
+
+std::vector<uint8_t> bytes_of(const std::string& s) { return {s.begin(), s.end()}; }
+
+httplib::Result post_model(httplib::Client& c, const std::vector<uint8_t>& body, const std::string& query = "",
+                           const httplib::Headers& headers = {}) {
+  return c.Post(("/v1/models" + query).c_str(), headers, reinterpret_cast<const char*>(body.data()), body.size(),
+                "application/octet-stream");
+}
+
+// Uploads and waits for the build; returns the id ("" on failure).
+std::string upload_and_build(httplib::Client& c, const std::vector<uint8_t>& body, const httplib::Headers& headers = {}) {
+  auto r = post_model(c, body, "", headers);
+  EXPECT_TRUE(r);
+  if (!r) return "";
+  EXPECT_TRUE(r->status == 202 || r->status == 200) << r->status << " " << r->body;
+  json j = test::json_of(r);
+  if (!j.is_object() || !j.contains("id")) return "";
+  std::string id = j["id"];
+  EXPECT_EQ(j.value("status_url", ""), "/v1/models/" + id);
+  EXPECT_EQ(test::wait_built(c, id), 200) << id;
+  return id;
+}
+
+// The cube as a self-contained .gltf (data URIs), ready to break.
+json cube_gltf(std::vector<uint8_t>& bin) {
+  auto glb = core::export_glb(test::make_cube());
+  EXPECT_TRUE(glb.is_ok());
+  uint32_t jlen, blen;
+  std::memcpy(&jlen, glb->data() + 12, 4);
+  json doc = json::parse(std::string(reinterpret_cast<const char*>(glb->data() + 20), jlen));
+  std::memcpy(&blen, glb->data() + 20 + jlen, 4);
+  bin.assign(glb->data() + 28 + jlen, glb->data() + 28 + jlen + blen);
+  return doc;
+}
+
+std::vector<uint8_t> gltf_bytes(json doc, const std::vector<uint8_t>& bin) {
+  if (!doc["buffers"][0].contains("uri")) doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + test::base64(bin);
+  return bytes_of(doc.dump());
+}
+
+size_t offset_of(const json& doc, int a) {
+  const json& acc = doc["accessors"][a];
+  return doc["bufferViews"][acc["bufferView"].get<size_t>()]["byteOffset"].get<size_t>() + acc.value("byteOffset", size_t(0));
+}
+
+std::string body_of(const httplib::Result& r) { return r ? r->body : std::string(); }
+
+std::string error_code(const httplib::Result& r) {
+  json j = test::json_of(r);
+  return j.is_object() ? j.value("code", "") : "";
+}
+
+core::Mesh welded(core::Mesh m) {
+  core::weld(m, 0.0);
+  return m;
+}
+
+// Everything a client does: manifest, base, every batch, decode, refine to each level; each
+// level equals lod.glb?level=NAME, the full level the original (up to quantization).
+void check_model(httplib::Client& c, const std::string& id, const core::Asset& original) {
+  auto m = c.Get(("/v1/models/" + id).c_str());
+  ASSERT_TRUE(m);
+  ASSERT_EQ(m->status, 200);
+  EXPECT_EQ(m->get_header_value("Content-Type"), "application/json");
+  json manifest = json::parse(m->body, nullptr, false);
+  ASSERT_FALSE(manifest.is_discarded());
+  EXPECT_TRUE(proto::validate_manifest(manifest).is_ok()) << proto::validate_manifest(manifest).to_string();
+  auto info_r = c.Get(("/v1/models/" + id + "/info").c_str());
+  ASSERT_TRUE(info_r && info_r->status == 200);
+  json info = json::parse(info_r->body);
+  EXPECT_EQ(info["faces"].get<size_t>(), original.mesh.triangle_count());
+
+  auto base = c.Get(("/v1/models/" + id + "/base").c_str());
+  ASSERT_TRUE(base && base->status == 200);
+  EXPECT_EQ(base->get_header_value("Cache-Control"), "public, max-age=31536000, immutable");
+  auto state = proto::decode_base(reinterpret_cast<const uint8_t*>(base->body.data()), base->body.size());
+  ASSERT_TRUE(state.is_ok()) << state.status().to_string();
+  std::string all_batches;
+  const size_t n_batches = info["batches"].size();
+  EXPECT_GE(n_batches, 1u);
+  for (size_t k = 0; k < n_batches; ++k) {
+    auto b = c.Get(("/v1/models/" + id + "/batches/" + std::to_string(k)).c_str());
+    ASSERT_TRUE(b && b->status == 200) << k;
+    all_batches += b->body;
+    ASSERT_TRUE(proto::decode_batch(reinterpret_cast<const uint8_t*>(b->body.data()), b->body.size(), *state).is_ok());
+    EXPECT_EQ(state->pm.splits.size(), info["batches"][k]["splits_end"].get<size_t>());
+  }
+  EXPECT_EQ(c.Get(("/v1/models/" + id + "/batches/" + std::to_string(n_batches)).c_str())->status, 404);
+  // the stream is the batches back to back
+  auto s = c.Get(("/v1/models/" + id + "/stream?from=0&to=" + std::to_string(n_batches)).c_str());
+  ASSERT_TRUE(s && s->status == 200);
+  EXPECT_EQ(s->body.size(), all_batches.size());
+  EXPECT_TRUE(s->body == all_batches);
+  if (n_batches > 1) {
+    auto tail = c.Get(("/v1/models/" + id + "/stream?from=1").c_str());
+    ASSERT_TRUE(tail && tail->status == 200);
+    EXPECT_TRUE(all_batches.size() > tail->body.size() &&
+                all_batches.compare(all_batches.size() - tail->body.size(), std::string::npos, tail->body) == 0);
+  }
+
+  const core::ProgressiveMesh& pm = state->pm;
+  for (const json& level : info["levels"]) {
+    const std::string name = level["name"];
+    const size_t k = level["splits"];
+    core::RenderMesh rm = core::render_base(pm);
+    ASSERT_TRUE(core::refine(rm, pm, k).is_ok());
+    core::Mesh client = core::to_mesh(rm, pm);
+    EXPECT_EQ(client.triangle_count(), level["faces"].get<size_t>()) << name;
+    std::string q = name;
+    if (!q.empty() && q.back() == '%') q = q.substr(0, q.size() - 1) + "%25";
+    auto glb = c.Get(("/v1/models/" + id + "/lod.glb?level=" + q).c_str());
+    ASSERT_TRUE(glb);
+    ASSERT_EQ(glb->status, 200) << glb->body;
+    EXPECT_EQ(glb->get_header_value("Content-Type"), "model/gltf-binary");
+    auto imported = core::import_memory(bytes_of(glb->body), core::FileFormat::kGlb, {});
+    ASSERT_TRUE(imported.is_ok()) << imported.status().to_string();
+    EXPECT_EQ(test::canonical_triangles(imported->mesh), test::canonical_triangles(welded(client))) << "level " << name;
+    EXPECT_EQ(imported->images.size(), original.images.size());
+    if (k == pm.splits.size()) {
+      // the full level is the original on the quantization grid
+      EXPECT_NEAR(double(imported->mesh.triangle_count()), double(original.mesh.triangle_count()),
+                  0.01 * double(original.mesh.triangle_count()));
+      core::Bounds a = core::bounding_box(original.mesh), b = core::bounding_box(imported->mesh);
+      double tol = 1e-3 * a.diagonal();
+      for (int d = 0; d < 3; ++d) {
+        EXPECT_NEAR(a.min[d], b.min[d], tol);
+        EXPECT_NEAR(a.max[d], b.max[d], tol);
+      }
+      for (size_t i = 0; i < original.images.size() && i < imported->images.size(); ++i)
+        EXPECT_TRUE(original.images[i].bytes == imported->images[i].bytes) << "image " << i;
+    }
+    // the second request is the cached file, byte for byte
+    auto again = c.Get(("/v1/models/" + id + "/lod.glb?level=" + q).c_str());
+    ASSERT_TRUE(again && again->status == 200);
+    EXPECT_TRUE(again->body == glb->body);
+    EXPECT_EQ(again->get_header_value("ETag"), glb->get_header_value("ETag"));
+  }
+  // faces=N is the largest level with at most N faces
+  const size_t full = info["faces"], mid = (full + info["base_faces"].get<size_t>()) / 2;
+  auto byfaces = c.Get(("/v1/models/" + id + "/lod.glb?faces=" + std::to_string(mid)).c_str());
+  ASSERT_TRUE(byfaces && byfaces->status == 200) << body_of(byfaces);
+  auto imported = core::import_memory(bytes_of(byfaces->body), core::FileFormat::kGlb, {});
+  ASSERT_TRUE(imported.is_ok());
+  EXPECT_LE(imported->mesh.triangle_count(), mid);
+  EXPECT_GE(imported->mesh.triangle_count() + 2, pm.faces_at(pm.splits_for_target(mid)));
+  auto draco = c.Get(("/v1/models/" + id + "/lod.glb?ratio=0.5&draco=1").c_str());
+  ASSERT_TRUE(draco && draco->status == 200) << body_of(draco);
+  auto dimp = core::import_memory(bytes_of(draco->body), core::FileFormat::kGlb, {});
+  ASSERT_TRUE(dimp.is_ok()) << dimp.status().to_string();
+  EXPECT_NE(draco->body.find("KHR_draco_mesh_compression"), std::string::npos);
+  // textures as uploaded
+  for (size_t i = 0; i < info["images"].size(); ++i) {
+    std::string rel = info["images"][i];
+    auto t = c.Get(("/v1/models/" + id + "/" + rel).c_str());
+    ASSERT_TRUE(t && t->status == 200) << rel;
+    EXPECT_TRUE(bytes_of(t->body) == original.images[i].bytes) << rel;
+  }
+}
+
+TEST(Http, UploadBuildStreamAndRebuildEqualsLodGlb) {
+  test::TempDir dir;
+  RunningServer srv(options_for(dir));
+  auto c = srv.client();
+  struct Case {
+    std::string name;
+    std::vector<uint8_t> bytes;
+  };
+  std::vector<Case> cases = {{"grid", *core::export_glb(test::make_grid(24))},
+                             {"stool", test::model_glb("painted_wooden_stool/painted_wooden_stool_1k.gltf")},
+                             {"sofa", test::model_glb("sofa_03/sofa_03_1k.gltf")}};
+  // OBJ straight from the repository, without its MTL (an upload has no neighbouring files)
+  std::ifstream obj(test::data_dir() + "/models/spot/spot_triangulated.obj", std::ios::binary);
+  std::string text((std::istreambuf_iterator<char>(obj)), {}), kept;
+  for (size_t p = 0; p < text.size();) {
+    size_t e = text.find('\n', p);
+    std::string line = text.substr(p, e == std::string::npos ? std::string::npos : e - p + 1);
+    p = e == std::string::npos ? text.size() : e + 1;
+    if (line.rfind("mtllib", 0) != 0 && line.rfind("usemtl", 0) != 0) kept += line;
+  }
+  cases.push_back({"spot.obj", bytes_of(kept)});
+  for (const Case& cs : cases) {
+    SCOPED_TRACE(cs.name);
+    ASSERT_FALSE(cs.bytes.empty());
+    auto original = core::import_memory(cs.bytes, core::FileFormat::kUnknown, {});
+    ASSERT_TRUE(original.is_ok()) << original.status().to_string();
+    std::string id = upload_and_build(c, cs.bytes);
+    ASSERT_FALSE(id.empty());
+    check_model(c, id, *original);
+    // the same bytes again: already there
+    auto again = post_model(c, cs.bytes);
+    ASSERT_TRUE(again);
+    EXPECT_EQ(again->status, 200);
+    EXPECT_EQ(test::json_of(again)["id"], id);
+  }
+  auto list = c.Get("/v1/models?page=1&per_page=2");
+  ASSERT_TRUE(list && list->status == 200);
+  json l = json::parse(list->body);
+  EXPECT_EQ(l["total"], cases.size());
+  EXPECT_EQ(l["models"].size(), 2u);
+  auto page2 = c.Get("/v1/models?page=2&per_page=2");
+  EXPECT_EQ(json::parse(page2->body)["models"].size(), cases.size() - 2);
+  EXPECT_EQ(json::parse(c.Get("/v1/models?page=9")->body)["models"].size(), 0u);
+  EXPECT_EQ(c.Get("/v1/models?per_page=0")->status, 400);
+  // a different build option is a different model
+  auto opt = post_model(c, cases[0].bytes, "?base_faces=300");
+  ASSERT_TRUE(opt);
+  EXPECT_EQ(opt->status, 202);
+  EXPECT_NE(test::json_of(opt)["id"], test::json_of(post_model(c, cases[0].bytes))["id"]);
+  EXPECT_EQ(post_model(c, cases[0].bytes, "?base_faces=lots")->status, 400);
+}
+
+TEST(Http, EtagsRangesAndCacheHeaders) {
+  test::TempDir dir;
+  RunningServer srv(options_for(dir));
+  auto c = srv.client();
+  std::string id = upload_and_build(c, *core::export_glb(test::make_grid(16)));
+  ASSERT_FALSE(id.empty());
+  const std::string url = "/v1/models/" + id + "/base";
+  auto r = c.Get(url.c_str());
+  ASSERT_TRUE(r && r->status == 200);
+  std::string etag = r->get_header_value("ETag");
+  ASSERT_EQ(etag.size(), 34u) << etag;  // a quoted 32-hex-character hash
+  EXPECT_EQ(etag.front(), '"');
+  auto not_modified = c.Get(url.c_str(), {{"If-None-Match", etag}});
+  ASSERT_TRUE(not_modified);
+  EXPECT_EQ(not_modified->status, 304);
+  EXPECT_TRUE(not_modified->body.empty());
+  EXPECT_EQ(not_modified->get_header_value("ETag"), etag);
+  EXPECT_EQ(c.Get(url.c_str(), {{"If-None-Match", "\"00000000000000000000000000000000\", " + etag}})->status, 304);
+  EXPECT_EQ(c.Get(url.c_str(), {{"If-None-Match", "\"00000000000000000000000000000000\""}})->status, 200);
+  // the manifest and lod.glb carry ETags too
+  auto m = c.Get(("/v1/models/" + id).c_str());
+  EXPECT_EQ(c.Get(("/v1/models/" + id).c_str(), {{"If-None-Match", m->get_header_value("ETag")}})->status, 304);
+  auto lod = c.Get(("/v1/models/" + id + "/lod.glb?level=base").c_str());
+  ASSERT_TRUE(lod && lod->status == 200);
+  EXPECT_EQ(c.Get(("/v1/models/" + id + "/lod.glb?level=base").c_str(), {{"If-None-Match", lod->get_header_value("ETag")}})->status,
+            304);
+  // byte ranges
+  auto part = c.Get(url.c_str(), {{"Range", "bytes=2-11"}});
+  ASSERT_TRUE(part);
+  EXPECT_EQ(part->status, 206);
+  EXPECT_EQ(part->body, r->body.substr(2, 10));
+  EXPECT_EQ(part->get_header_value("Content-Range"), "bytes 2-11/" + std::to_string(r->body.size()));
+  auto suffix = c.Get(url.c_str(), {{"Range", "bytes=-4"}});
+  ASSERT_TRUE(suffix && suffix->status == 206);
+  EXPECT_EQ(suffix->body, r->body.substr(r->body.size() - 4));
+  // status documents are not cached; health, metrics, openapi answer
+  auto health = c.Get("/healthz");
+  ASSERT_TRUE(health && health->status == 200);
+  EXPECT_EQ(json::parse(health->body)["status"], "ok");
+  auto metrics = c.Get("/metrics");
+  ASSERT_TRUE(metrics && metrics->status == 200);
+  EXPECT_NE(metrics->body.find("veneer_http_requests_total{route=\"model_base\",status=\"304\"}"), std::string::npos)
+      << metrics->body;
+  EXPECT_NE(metrics->body.find("veneer_http_request_duration_seconds_bucket{route=\"model_base\",le=\"+Inf\"}"),
+            std::string::npos);
+  EXPECT_NE(metrics->body.find("veneer_builds_completed_total 1"), std::string::npos);
+  EXPECT_NE(metrics->body.find("veneer_store_bytes "), std::string::npos);
+  EXPECT_NE(metrics->body.find("veneer_http_response_bytes_total "), std::string::npos);
+  auto api = c.Get("/v1/openapi.json");
+  ASSERT_TRUE(api && api->status == 200);
+  json doc = json::parse(api->body);
+  EXPECT_EQ(doc["openapi"], "3.0.3");
+  EXPECT_TRUE(doc["paths"].contains("/v1/models/{id}/lod.glb"));
+}
+
+TEST(Http, WritesNeedTheTokenReadsDoNot) {
+  test::TempDir dir;
+  std::ofstream(dir.path + "/token") << "s3cret-token\n";
+  auto o = options_for(dir);
+  auto token = server::read_token_file(dir.path + "/token");
+  ASSERT_TRUE(token.is_ok());
+  o.token = *token;
+  RunningServer srv(o);
+  auto c = srv.client();
+  auto body = *core::export_glb(test::make_grid(12));
+  auto none = post_model(c, body);
+  ASSERT_TRUE(none);
+  EXPECT_EQ(none->status, 401);
+  EXPECT_EQ(error_code(none), "unauthorized");
+  EXPECT_FALSE(none->get_header_value("WWW-Authenticate").empty());
+  auto wrong = post_model(c, body, "", {{"Authorization", "Bearer s3cret-tokem"}});
+  ASSERT_TRUE(wrong);
+  EXPECT_EQ(wrong->status, 403);
+  EXPECT_EQ(error_code(wrong), "forbidden");
+  EXPECT_EQ(post_model(c, body, "", {{"Authorization", "Bearer s3cret"}})->status, 403);
+  EXPECT_EQ(post_model(c, body, "", {{"Authorization", "Basic czNjcmV0LXRva2Vu"}})->status, 401);
+  const httplib::Headers auth = {{"Authorization", "Bearer s3cret-token"}};
+  std::string id = upload_and_build(c, body, auth);
+  ASSERT_FALSE(id.empty());
+  // reads need nothing
+  EXPECT_EQ(c.Get(("/v1/models/" + id).c_str())->status, 200);
+  EXPECT_EQ(c.Get(("/v1/models/" + id + "/base").c_str())->status, 200);
+  EXPECT_EQ(c.Get("/v1/models")->status, 200);
+  // deletes do
+  EXPECT_EQ(c.Delete(("/v1/models/" + id).c_str())->status, 401);
+  EXPECT_EQ(c.Get(("/v1/models/" + id).c_str())->status, 200);
+  EXPECT_EQ(c.Delete(("/v1/models/" + id).c_str(), auth)->status, 204);
+  EXPECT_EQ(c.Get(("/v1/models/" + id).c_str())->status, 404);
+  EXPECT_EQ(c.Get(("/v1/models/" + id + "/base").c_str())->status, 404);
+  EXPECT_EQ(c.Delete(("/v1/models/" + id).c_str(), auth)->status, 404);
+}
+
+TEST(Http, EveryErrorHasItsStatusAndCode) {
+  test::TempDir dir;
+  auto o = options_for(dir);
+  o.max_upload = 64 * 1024;
+  RunningServer srv(o);
+  auto c = srv.client();
+  // 413: larger than --max-upload
+  std::vector<uint8_t> big(100 * 1024, 'v');
+  auto too_big = post_model(c, big);
+  ASSERT_TRUE(too_big);
+  EXPECT_EQ(too_big->status, 413);
+  EXPECT_EQ(error_code(too_big), "too_large");
+  // 415: not a model at all
+  auto garbage = post_model(c, bytes_of(std::string("\x89PNG\r\n\x1a\n not a model", 20)));
+  ASSERT_TRUE(garbage);
+  EXPECT_EQ(garbage->status, 415) << garbage->body;
+  EXPECT_EQ(error_code(garbage), "unsupported_format");
+  EXPECT_EQ(post_model(c, {})->status, 400);
+  // 422: a GLB-shaped file the importer refuses, with its message
+  std::vector<uint8_t> bin;
+  json doc = cube_gltf(bin);
+  int pos = doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"];
+  float nan = std::numeric_limits<float>::quiet_NaN();
+  std::vector<uint8_t> nan_bin = bin;
+  std::memcpy(nan_bin.data() + offset_of(doc, pos) + 4, &nan, 4);
+  json nan_doc = doc;
+  nan_doc["accessors"][pos].erase("min");
+  nan_doc["accessors"][pos].erase("max");
+  auto nan_r = post_model(c, gltf_bytes(nan_doc, nan_bin));
+  ASSERT_TRUE(nan_r);
+  EXPECT_EQ(nan_r->status, 422) << nan_r->body;
+  EXPECT_EQ(error_code(nan_r), "invalid_input");
+  EXPECT_NE(test::json_of(nan_r)["message"].get<std::string>().find("NaN"), std::string::npos) << nan_r->body;
+  json empty = doc;
+  int idx = empty["meshes"][0]["primitives"][0]["indices"];
+  empty["accessors"][idx]["count"] = 0;
+  empty["meshes"][0]["primitives"] = json::array({empty["meshes"][0]["primitives"][0]});
+  auto empty_r = post_model(c, gltf_bytes(empty, bin));
+  ASSERT_TRUE(empty_r);
+  EXPECT_EQ(empty_r->status, 422) << empty_r->body;
+  EXPECT_NE(empty_r->body.find("no triangles"), std::string::npos);
+  std::vector<uint8_t> cut = *core::export_glb(test::make_cube());
+  cut.resize(40);
+  auto truncated = post_model(c, cut);
+  ASSERT_TRUE(truncated);
+  EXPECT_EQ(truncated->status, 422) << truncated->body;
+  EXPECT_EQ(error_code(truncated), "corrupt");
+  // an upload that names a file on the server is refused, not read
+  json external = doc;
+  external["buffers"][0]["uri"] = "../../../../etc/passwd";
+  auto ext = post_model(c, gltf_bytes(external, bin));
+  ASSERT_TRUE(ext);
+  EXPECT_EQ(ext->status, 422);
+  EXPECT_EQ(error_code(ext), "forbidden");
+  // nothing of the refused uploads reached the store
+  EXPECT_TRUE(fs::is_empty(o.store + "/models"));
+  // 404s are JSON too
+  auto unknown = c.Get("/v1/nothing-here");
+  ASSERT_TRUE(unknown);
+  EXPECT_EQ(unknown->status, 404);
+  EXPECT_EQ(error_code(unknown), "not_found");
+  EXPECT_EQ(c.Get(("/v1/models/" + std::string(32, '0')).c_str())->status, 404);
+  EXPECT_EQ(c.Get(("/v1/models/" + std::string(32, '0') + "/lod.glb?faces=10").c_str())->status, 404);
+}
+
+TEST(Http, PathTraversalNeverReadsAFile) {
+  test::TempDir dir;
+  auto o = options_for(dir);
+  fs::create_directories(dir.path + "/web/js");
+  std::ofstream(dir.path + "/web/index.html") << "<!doctype html><title>viewer</title>";
+  std::ofstream(dir.path + "/web/js/app.mjs") << "export const x = 1;";
+  std::ofstream(dir.path + "/secret.txt") << "TOP-SECRET";
+  o.web_dir = dir.path + "/web";
+  RunningServer srv(o);
+  auto c = srv.client();
+  std::string id = upload_and_build(c, *core::export_glb(test::make_grid(10)));
+  ASSERT_FALSE(id.empty());
+  std::ofstream(o.store + "/secret.txt") << "TOP-SECRET";
+  std::ofstream(o.store + "/models/" + id + "/textures-secret") << "TOP-SECRET";
+  const std::string m = "/v1/models/" + id;
+  const std::vector<std::string> paths = {std::string("/v1/models/..%2F..%2Fsecret.txt"), std::string("/v1/models/../../secret.txt/base"),
+        std::string("/v1/models/%2e%2e/base"), std::string("/v1/models/") + std::string(32, 'A') + "/base",
+        m + "/textures/..%2F..%2F..%2Fsecret.txt", m + "/textures/..", m + "/textures/%2e%2e", m + "/textures/.tmp-x",
+        m + "/textures/..%2Fmanifest.json", m + "/textures/" + "%2F..%2Ftextures-secret", m + "/batches/-1",
+        m + "/batches/99999999999999999999", "/web/../secret.txt", "/web/..%2Fsecret.txt", "/web/%2e%2e/secret.txt",
+        "/web/js/../../secret.txt", "/web/.hidden"};
+  for (const std::string& path : paths) {
+    auto r = c.Get(path.c_str());
+    ASSERT_TRUE(r) << path;
+    EXPECT_TRUE(r->status == 400 || r->status == 404) << path << " -> " << r->status;
+    EXPECT_EQ(r->body.find("TOP-SECRET"), std::string::npos) << path;
+    EXPECT_EQ(r->body.find("\"format\""), std::string::npos) << path << ": served the manifest";
+  }
+  // the viewer itself is served with its types
+  auto index = c.Get("/");
+  ASSERT_TRUE(index && index->status == 200);
+  EXPECT_EQ(index->get_header_value("Content-Type"), "text/html; charset=utf-8");
+  auto mjs = c.Get("/web/js/app.mjs");
+  ASSERT_TRUE(mjs && mjs->status == 200);
+  EXPECT_EQ(mjs->get_header_value("Content-Type"), "text/javascript");
+  EXPECT_EQ(c.Get("/web/missing.js")->status, 404);
+}
+
+TEST(Http, CorsForConfiguredOriginsOnly) {
+  test::TempDir dir;
+  auto o = options_for(dir);
+  o.cors = {"https://shop.example"};
+  RunningServer srv(o);
+  auto c = srv.client();
+  auto ok = c.Get("/healthz", {{"Origin", "https://shop.example"}});
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(ok->get_header_value("Access-Control-Allow-Origin"), "https://shop.example");
+  auto other = c.Get("/healthz", {{"Origin", "https://evil.example"}});
+  ASSERT_TRUE(other);
+  EXPECT_FALSE(other->has_header("Access-Control-Allow-Origin"));
+  auto pre = c.Options("/v1/models", {{"Origin", "https://shop.example"}, {"Access-Control-Request-Method", "POST"}});
+  ASSERT_TRUE(pre);
+  EXPECT_EQ(pre->status, 204);
+  EXPECT_NE(pre->get_header_value("Access-Control-Allow-Methods").find("POST"), std::string::npos);
+  EXPECT_NE(pre->get_header_value("Access-Control-Allow-Headers").find("Authorization"), std::string::npos);
+  // errors carry the header too, so the browser can read the JSON
+  auto err = c.Get("/v1/models/zzz", {{"Origin", "https://shop.example"}});
+  ASSERT_TRUE(err);
+  EXPECT_EQ(err->status, 400);
+  EXPECT_EQ(err->get_header_value("Access-Control-Allow-Origin"), "https://shop.example");
+}
+
+TEST(Http, FullQueueAnswers503WithRetryAfter) {
+  test::TempDir dir;
+  auto o = options_for(dir);
+  o.queue_capacity = 0;
+  RunningServer srv(o);
+  auto c = srv.client();
+  auto r = post_model(c, *core::export_glb(test::make_grid(10)));
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 503);
+  EXPECT_EQ(error_code(r), "queue_full");
+  EXPECT_FALSE(r->get_header_value("Retry-After").empty());
+  EXPECT_TRUE(fs::is_empty(o.store + "/models"));
+}
+
+// A kill -9 mid-build leaves a source without a manifest and stray temporaries; the next start
+// cleans up and builds the model again.
+TEST(Http, RestartAfterACrashRebuildsTheModel) {
+  test::TempDir dir;
+  auto o = options_for(dir);
+  std::vector<uint8_t> body = *core::export_glb(test::make_grid(14));
+  std::string id;
+  {
+    RunningServer srv(o);
+    auto c = srv.client();
+    id = upload_and_build(c, body);
+    ASSERT_FALSE(id.empty());
+  }
+  const std::string md = o.store + "/models/" + id;
+  ASSERT_TRUE(fs::exists(md + "/manifest.json"));
+  std::string manifest_before;
+  {
+    std::ifstream f(md + "/manifest.json");
+    manifest_before.assign(std::istreambuf_iterator<char>(f), {});
+  }
+  // what the crash left: no manifest, a half-written batch, a running status
+  fs::remove(md + "/manifest.json");
+  fs::remove(md + "/info.json");
+  std::ofstream(md + "/.tmp-deadbeef") << "half a batch";
+  std::ofstream(md + "/batch-00000.vns") << "truncated";
+  std::ofstream(md + "/status.json") << R"({"state":"running","progress":0.4,"options":"v1;base=0;paper=0;batch=32768","format":"glb"})";
+  {
+    RunningServer srv(o);
+    auto c = srv.client();
+    EXPECT_FALSE(fs::exists(md + "/.tmp-deadbeef"));
+    EXPECT_EQ(test::wait_built(c, id), 200);
+    std::ifstream f(md + "/manifest.json");
+    std::string after((std::istreambuf_iterator<char>(f)), {});
+    EXPECT_EQ(json::parse(after), json::parse(manifest_before)) << "a rebuild is deterministic";
+    EXPECT_FALSE(fs::exists(md + "/status.json"));
+    auto original = core::import_memory(body, core::FileFormat::kGlb, {});
+    check_model(c, id, *original);
+  }
+}
+
+}  // namespace
+}  // namespace veneer
