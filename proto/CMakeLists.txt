@@ -1,4 +1,13 @@
-# veneer_proto: the wire format (Draco base mesh, refinement batches, manifest).
-# The codec arrives with its issue; until then the target only carries the layer's dependencies.
-add_library(veneer_proto INTERFACE)
-target_link_libraries(veneer_proto INTERFACE veneer_core nlohmann_json::nlohmann_json)
+# veneer_proto: the wire format (spec: proto/FORMAT.md). Draco for the base mesh, our own
+# range-coded batches for the splits, nlohmann-json for the manifest.
+add_library(veneer_proto STATIC
+  quantize.cpp
+  base_codec.cpp
+  batch_codec.cpp
+  encode.cpp
+)
+target_link_libraries(veneer_proto
+  PUBLIC veneer_core nlohmann_json::nlohmann_json
+  # TinyGLTF must come before draco on every link line (DEPS.md: libdraco exports its own older
+  # tinygltf); core_tests' link guard checks the binding
+  PRIVATE TinyGLTF::TinyGLTF draco::draco veneer_warnings)

@@ -28,7 +28,6 @@ gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
 add_executable(proto_tests
   proto/proto_test.cpp
-  proto/dbg_test.cpp
   core/link_guard_test.cpp   # proto links draco: the binding must still be libtinygltf's
 )
 target_link_libraries(proto_tests PRIVATE veneer_proto veneer_test_support veneer_warnings

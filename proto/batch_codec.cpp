@@ -1,0 +1,631 @@
+// batch-K.vns: a run of consecutive vertex splits, range-coded (proto/FORMAT.md "Batch").
+//
+// Both sides keep a Topology (corners per position, quantized values) and read every split in
+// the context of the split's vertex s:
+//   C  = the corners at s, ascending;
+//   L  = candidate wedges: the split's new wedges, then the wedges of C, then the wedges of the
+//        other two corners of every triangle of C (each once, in that order).
+// A wedge reference is an index into L (6-bit adaptive symbol) with an escape to a raw id, so
+// the usual references (the wedge at s, at vl, at vr, a new wedge) cost a few bits; moved
+// corners are one adaptive bit per corner of C. Positions are quantized deltas (s's move, then
+// t relative to s), attributes residuals against a reference wedge named the same way.
+#include <algorithm>
+#include <cstring>
+
+#include "proto/byte_io.h"
+#include "proto/codec_internal.h"
+
+namespace veneer::proto {
+namespace internal {
+namespace {
+
+constexpr uint32_t kEscape = 63;
+constexpr size_t kMaxPerSplit = 1u << 16;  // new wedges, triangles, moves, updates, extra corners
+
+// One split in the form both sides agree on (quantized, moved corners distinct).
+struct SplitData {
+  uint32_t s = 0;
+  std::array<int32_t, 3> qs{}, qt{};
+  int32_t error_code = 0;
+  std::vector<uint32_t> wedge_pos;
+  std::vector<int32_t> wedge_attr;  // stride per new wedge
+  std::vector<uint32_t> moves;
+  std::vector<uint32_t> update_wedge;
+  std::vector<int32_t> update_attr;  // stride per update
+  std::vector<std::array<uint32_t, 3>> tris;
+  std::vector<uint32_t> tri_material, tri_part;
+  std::vector<std::pair<uint32_t, uint32_t>> corners;  // corner -> wedge
+  void clear() {
+    wedge_pos.clear();
+    wedge_attr.clear();
+    moves.clear();
+    update_wedge.clear();
+    update_attr.clear();
+    tris.clear();
+    tri_material.clear();
+    tri_part.clear();
+    corners.clear();
+  }
+};
+
+struct Models {
+  UintModel error_delta;
+  SintModel dpos_s[3], dpos_t[3];
+  UintModel n_wedges, n_tris, n_moves, n_updates, n_extra;
+  uint16_t wedge_at_t = kProbInit;
+  BitTree<6> attr_ref;
+  std::vector<SintModel> attr;
+  BitTree<6> tri_ref[3];
+  uint16_t material_same = kProbInit, part_same = kProbInit;
+  BitTree<6> move_ref, update_ref, corner_ref;
+  uint16_t moved[8];
+  explicit Models(size_t stride) : attr(stride) {
+    for (auto& m : moved) m = uint16_t(kProbInit);
+  }
+};
+
+// The context of one split: C and L, with a wedge -> L index lookup.
+struct Context {
+  std::vector<uint32_t> corners;  // C
+  std::vector<uint32_t> cands;    // L
+  std::vector<uint32_t> mark, slot;
+  uint32_t stamp = 0;
+
+  void build(const Topology& t, uint32_t s, uint32_t first_new, uint32_t new_count) {
+    if (++stamp == 0) {
+      std::fill(mark.begin(), mark.end(), 0);
+      stamp = 1;
+    }
+    size_t need = size_t(first_new) + new_count;
+    if (mark.size() < need) {
+      mark.resize(need + need / 2 + 16, 0);
+      slot.resize(mark.size(), 0);
+    }
+    corners = t.position_corners[s];
+    std::sort(corners.begin(), corners.end());
+    cands.clear();
+    for (uint32_t j = 0; j < new_count; ++j) add(first_new + j);
+    for (uint32_t c : corners) add(t.corner_wedge[c]);
+    for (uint32_t c : corners) {
+      uint32_t base = c - c % 3;
+      add(t.corner_wedge[base + (c % 3 + 1) % 3]);
+      add(t.corner_wedge[base + (c % 3 + 2) % 3]);
+    }
+  }
+  void add(uint32_t w) {
+    if (mark[w] == stamp) return;
+    mark[w] = stamp;
+    slot[w] = uint32_t(cands.size());
+    cands.push_back(w);
+  }
+  // L index of w, or -1
+  int64_t find(uint32_t w) const { return w < mark.size() && mark[w] == stamp ? int64_t(slot[w]) : -1; }
+};
+
+void encode_ref(RangeEncoder& e, BitTree<6>& model, const Context& cx, uint32_t w, uint32_t n) {
+  int64_t i = cx.find(w);
+  if (i >= 0 && i < int64_t(kEscape)) {
+    model.encode(e, uint32_t(i));
+  } else {
+    model.encode(e, kEscape);
+    encode_uniform(e, w, n);
+  }
+}
+
+bool decode_ref(RangeDecoder& d, BitTree<6>& model, const Context& cx, uint32_t n, uint32_t& w) {
+  uint32_t sym = model.decode(d);
+  if (sym == kEscape) return decode_uniform(d, n, w);
+  if (sym >= cx.cands.size()) return false;
+  w = cx.cands[sym];
+  return w < n;
+}
+
+int cost(uint32_t z) { return 2 * bit_length(z) + 1; }
+
+// The prediction of t's coordinate from s's coordinate before (old) and after (now) the split.
+int32_t predict_t(int32_t old, int32_t now) { return int32_t(2 * int64_t(old) - int64_t(now)); }
+
+// ---- applying a split to the topology (the same code on both sides) ----
+
+void remove_corner(std::vector<uint32_t>& list, uint32_t c) {
+  for (size_t i = 0; i < list.size(); ++i)
+    if (list[i] == c) {
+      list[i] = list.back();
+      list.pop_back();
+      return;
+    }
+}
+
+void apply(Topology& t, const SplitData& sd) {
+  const size_t stride = t.attribute_stride;
+  const uint32_t tpos = uint32_t(t.position.size());
+  t.position[sd.s] = sd.qs;
+  t.position.push_back(sd.qt);
+  t.position_corners.emplace_back();
+  for (size_t j = 0; j < sd.wedge_pos.size(); ++j) {
+    t.wedge_position.push_back(sd.wedge_pos[j]);
+    t.wedge_attributes.insert(t.wedge_attributes.end(), sd.wedge_attr.begin() + long(j * stride),
+                              sd.wedge_attr.begin() + long((j + 1) * stride));
+  }
+  for (uint32_t w : sd.moves) {
+    uint32_t from = t.wedge_position[w];
+    if (from == tpos) continue;
+    auto& list = t.position_corners[from];
+    for (size_t i = 0; i < list.size();) {
+      uint32_t c = list[i];
+      if (t.corner_wedge[c] == w) {
+        t.position_corners[tpos].push_back(c);
+        list[i] = list.back();
+        list.pop_back();
+      } else {
+        ++i;
+      }
+    }
+    t.wedge_position[w] = tpos;
+  }
+  for (size_t u = 0; u < sd.update_wedge.size(); ++u)
+    std::copy(sd.update_attr.begin() + long(u * stride), sd.update_attr.begin() + long((u + 1) * stride),
+              t.wedge_attributes.begin() + long(size_t(sd.update_wedge[u]) * stride));
+  for (size_t i = 0; i < sd.tris.size(); ++i) {
+    for (int k = 0; k < 3; ++k) {
+      uint32_t c = uint32_t(t.corner_wedge.size());
+      t.corner_wedge.push_back(sd.tris[i][size_t(k)]);
+      t.position_corners[t.wedge_position[sd.tris[i][size_t(k)]]].push_back(c);
+    }
+    t.triangle_material.push_back(sd.tri_material[i]);
+    t.triangle_part.push_back(sd.tri_part[i]);
+  }
+  for (const auto& [c, w] : sd.corners) {
+    uint32_t from = t.wedge_position[t.corner_wedge[c]], to = t.wedge_position[w];
+    if (from != to) {
+      remove_corner(t.position_corners[from], c);
+      t.position_corners[to].push_back(c);
+    }
+    t.corner_wedge[c] = w;
+  }
+  t.error_code = sd.error_code;
+}
+
+// ---- record -> SplitData ----
+
+void quantize_row(const Quantization& q, const float* row, int32_t* out) {
+  size_t k = 0;
+  for (const Grid& g : q.uv)
+    for (int d = 0; d < 2; ++d, ++k) out[k] = g.quantize(row[k], d);
+  if (q.normal.bits)
+    for (int d = 0; d < 3; ++d, ++k) out[k] = q.normal.quantize(row[k], d);
+  if (q.color.bits)
+    for (int d = 0; d < 4; ++d, ++k) out[k] = q.color.quantize(row[k], d);
+}
+
+void from_record(const core::ProgressiveMesh& pm, const Quantization& q, const Topology& t, size_t i, SplitData& sd) {
+  const core::VertexSplit& s = pm.splits[i];
+  const size_t stride = t.attribute_stride;
+  sd.clear();
+  sd.s = s.vertex;
+  for (int d = 0; d < 3; ++d) {
+    sd.qs[size_t(d)] = q.position.quantize(s.vertex_position[size_t(d)], d);
+    sd.qt[size_t(d)] = q.position.quantize(s.new_position[size_t(d)], d);
+  }
+  sd.error_code = std::max(error_code(s.error), t.error_code);
+  for (uint32_t j = s.wedges_begin; j < s.wedges_end; ++j) {
+    sd.wedge_pos.push_back(pm.new_wedges[j].position);
+    size_t at = sd.wedge_attr.size();
+    sd.wedge_attr.resize(at + stride);
+    if (stride) quantize_row(q, &pm.attributes[size_t(pm.new_wedges[j].attributes) * stride], &sd.wedge_attr[at]);
+  }
+  for (uint32_t j = s.moves_begin; j < s.moves_end; ++j) sd.moves.push_back(pm.wedge_moves[j]);
+  for (uint32_t j = s.updates_begin; j < s.updates_end; ++j) {
+    uint32_t w = pm.wedge_updates[j].wedge;
+    size_t at;
+    auto it = std::find(sd.update_wedge.begin(), sd.update_wedge.end(), w);
+    if (it != sd.update_wedge.end()) {
+      at = size_t(it - sd.update_wedge.begin()) * stride;
+    } else {
+      sd.update_wedge.push_back(w);
+      at = sd.update_attr.size();
+      sd.update_attr.resize(at + stride);
+    }
+    if (stride) quantize_row(q, &pm.attributes[size_t(pm.wedge_updates[j].attributes) * stride], &sd.update_attr[at]);
+  }
+  for (uint32_t j = s.triangles_begin; j < s.triangles_end; ++j) {
+    const core::NewTriangle& nt = pm.new_triangles[j];
+    sd.tris.push_back({nt.wedge[0], nt.wedge[1], nt.wedge[2]});
+    sd.tri_material.push_back(nt.material);
+    sd.tri_part.push_back(nt.part);
+  }
+  // moved corners: last write wins; writes that change nothing are dropped
+  for (uint32_t j = s.corners_begin; j < s.corners_end; ++j) {
+    const core::MovedCorner& mc = pm.moved_corners[j];
+    auto it = std::find_if(sd.corners.begin(), sd.corners.end(), [&](const auto& p) { return p.first == mc.corner; });
+    if (it != sd.corners.end())
+      it->second = mc.wedge;
+    else
+      sd.corners.push_back({mc.corner, mc.wedge});
+  }
+  const size_t old_corners = t.corner_wedge.size();
+  sd.corners.erase(std::remove_if(sd.corners.begin(), sd.corners.end(),
+                                  [&](const auto& p) {
+                                    uint32_t cur = p.first < old_corners
+                                                       ? t.corner_wedge[p.first]
+                                                       : sd.tris[(p.first - old_corners) / 3][(p.first - old_corners) % 3];
+                                    return cur == p.second;
+                                  }),
+                   sd.corners.end());
+}
+
+// ---- the split codec ----
+
+struct Coder {
+  const Quantization& q;
+  Models m;
+  Context cx;
+  std::vector<uint32_t> moved_target;  // per corner of C: wedge or none
+  explicit Coder(const Quantization& quant, size_t stride) : q(quant), m(stride) {}
+
+  uint32_t max_attr(size_t k) const {
+    size_t at = 0;
+    for (const Grid& g : q.uv) {
+      if (k < at + 2) return g.max_q();
+      at += 2;
+    }
+    if (q.normal.bits) {
+      if (k < at + 3) return q.normal.max_q();
+      at += 3;
+    }
+    return q.color.max_q();
+  }
+
+  void encode(RangeEncoder& e, const Topology& t, const SplitData& sd, FieldBits* fb) {
+    const size_t stride = t.attribute_stride;
+    const uint32_t P = uint32_t(t.position.size()), W = uint32_t(t.wedge_position.size());
+    const uint32_t F = uint32_t(t.corner_wedge.size() / 3);
+    const uint32_t nw = uint32_t(sd.wedge_pos.size());
+    auto sink = [&](double FieldBits::*f) { e.set_sink(fb ? &(fb->*f) : nullptr); };
+
+    sink(&FieldBits::vertex);
+    encode_uniform(e, sd.s, P);
+    sink(&FieldBits::error);
+    m.error_delta.encode(e, uint32_t(sd.error_code - t.error_code));
+    sink(&FieldBits::geometry);
+    for (int d = 0; d < 3; ++d) m.dpos_s[d].encode(e, sd.qs[size_t(d)] - t.position[sd.s][size_t(d)]);
+    // t predicted by reflecting s's new place through its old one: the collapse placed the
+    // merged vertex near the edge's midpoint, so t ~ 2 * old - s
+    for (int d = 0; d < 3; ++d) m.dpos_t[d].encode(e, sd.qt[size_t(d)] - predict_t(t.position[sd.s][size_t(d)], sd.qs[size_t(d)]));
+
+    sink(&FieldBits::connectivity);
+    m.n_wedges.encode(e, nw);
+    cx.build(t, sd.s, W, nw);
+    for (uint32_t j = 0; j < nw; ++j) {
+      sink(&FieldBits::connectivity);
+      bool at_t = sd.wedge_pos[j] == P;
+      e.bit(m.wedge_at_t, at_t);
+      if (!at_t) encode_uniform(e, sd.wedge_pos[j], P + 1);
+      if (!stride) continue;
+      sink(&FieldBits::attributes);
+      const int32_t* a = &sd.wedge_attr[size_t(j) * stride];
+      // the reference with the cheapest residual: none (0), an L entry (1 + index)
+      uint32_t best_sym = 0, best_w = 0;
+      long best = 0;
+      for (size_t k = 0; k < stride; ++k) best += cost(zigzag(a[k]));
+      for (size_t i = 0; i < cx.cands.size() && i + 1 < kEscape; ++i) {
+        uint32_t w = cx.cands[i];
+        if (w >= W && w - W >= j) continue;
+        const int32_t* r = attr_of(t, sd, w, W);
+        long c = 0;
+        for (size_t k = 0; k < stride; ++k) c += cost(zigzag(a[k] - r[k]));
+        if (c < best) best = c, best_sym = uint32_t(i + 1), best_w = w;
+      }
+      m.attr_ref.encode(e, best_sym);
+      const int32_t* r = best_sym ? attr_of(t, sd, best_w, W) : nullptr;
+      for (size_t k = 0; k < stride; ++k) m.attr[k].encode(e, a[k] - (r ? r[k] : 0));
+    }
+    sink(&FieldBits::connectivity);
+    m.n_tris.encode(e, uint32_t(sd.tris.size()));
+    for (size_t i = 0; i < sd.tris.size(); ++i) {
+      for (int k = 0; k < 3; ++k) encode_ref(e, m.tri_ref[k], cx, sd.tris[i][size_t(k)], W + nw);
+      uint32_t pmat = cx.corners.empty() ? 0 : t.triangle_material[cx.corners[0] / 3];
+      uint32_t ppart = cx.corners.empty() ? 0 : t.triangle_part[cx.corners[0] / 3];
+      e.bit(m.material_same, sd.tri_material[i] == pmat);
+      if (sd.tri_material[i] != pmat) {
+        uint32_t v = sd.tri_material[i] == core::kNoMaterial ? uint32_t(t.material_count) : sd.tri_material[i];
+        encode_uniform(e, v, uint32_t(t.material_count + 1));
+      }
+      e.bit(m.part_same, sd.tri_part[i] == ppart);
+      if (sd.tri_part[i] != ppart) encode_uniform(e, sd.tri_part[i], uint32_t(t.part_count));
+    }
+    m.n_moves.encode(e, uint32_t(sd.moves.size()));
+    for (uint32_t w : sd.moves) encode_ref(e, m.move_ref, cx, w, W);
+    m.n_updates.encode(e, uint32_t(sd.update_wedge.size()));
+    for (size_t u = 0; u < sd.update_wedge.size(); ++u) {
+      sink(&FieldBits::connectivity);
+      uint32_t w = sd.update_wedge[u];
+      encode_ref(e, m.update_ref, cx, w, W);
+      sink(&FieldBits::attributes);
+      for (size_t k = 0; k < stride; ++k)
+        m.attr[k].encode(e, sd.update_attr[u * stride + k] - t.wedge_attributes[size_t(w) * stride + k]);
+    }
+    sink(&FieldBits::connectivity);
+    // moved corners: one bit per corner of C, then the others by id
+    moved_target.assign(cx.corners.size(), core::kNoMaterial);
+    std::vector<std::pair<uint32_t, uint32_t>> extra;
+    for (const auto& [c, w] : sd.corners) {
+      auto it = std::lower_bound(cx.corners.begin(), cx.corners.end(), c);
+      if (it != cx.corners.end() && *it == c)
+        moved_target[size_t(it - cx.corners.begin())] = w;
+      else
+        extra.push_back({c, w});
+    }
+    for (size_t i = 0; i < cx.corners.size(); ++i) {
+      bool moved = moved_target[i] != core::kNoMaterial;
+      e.bit(m.moved[std::min<size_t>(i, 7)], moved);
+      if (moved) encode_ref(e, m.corner_ref, cx, moved_target[i], W + nw);
+    }
+    m.n_extra.encode(e, uint32_t(extra.size()));
+    const uint32_t corners_after = 3 * (F + uint32_t(sd.tris.size()));
+    for (const auto& [c, w] : extra) {
+      encode_uniform(e, c, corners_after);
+      encode_ref(e, m.corner_ref, cx, w, W + nw);
+    }
+    e.set_sink(nullptr);
+  }
+
+  static const int32_t* attr_of(const Topology& t, const SplitData& sd, uint32_t w, uint32_t W) {
+    return w < W ? &t.wedge_attributes[size_t(w) * t.attribute_stride] : &sd.wedge_attr[size_t(w - W) * t.attribute_stride];
+  }
+
+  // Returns an empty string on success, else what is wrong.
+  const char* decode(RangeDecoder& d, const Topology& t, SplitData& sd) {
+    const size_t stride = t.attribute_stride;
+    const uint32_t P = uint32_t(t.position.size()), W = uint32_t(t.wedge_position.size());
+    const uint32_t F = uint32_t(t.corner_wedge.size() / 3);
+    sd.clear();
+    uint32_t v;
+    if (!decode_uniform(d, P, sd.s)) return "split vertex out of range";
+    if (!m.error_delta.decode(d, v) || v > uint32_t(kErrorCodeZero) || t.error_code + int32_t(v) > kErrorCodeZero)
+      return "error code out of range";
+    sd.error_code = t.error_code + int32_t(v);
+    const int64_t maxp = q.position.max_q();
+    for (int k = 0; k < 2; ++k)
+      for (int dd = 0; dd < 3; ++dd) {
+        int32_t delta;
+        if (!(k ? m.dpos_t[dd] : m.dpos_s[dd]).decode(d, delta)) return "position delta out of range";
+        const int32_t old = t.position[sd.s][size_t(dd)];
+        int64_t val = int64_t(k ? predict_t(old, sd.qs[size_t(dd)]) : old) + delta;
+        if (val < 0 || val > maxp) return "position off the grid";
+        (k ? sd.qt : sd.qs)[size_t(dd)] = int32_t(val);
+      }
+    uint32_t nw;
+    if (!m.n_wedges.decode(d, nw) || nw > kMaxPerSplit) return "new wedge count out of range";
+    cx.build(t, sd.s, W, nw);
+    for (uint32_t j = 0; j < nw; ++j) {
+      uint32_t pos = P;
+      if (!d.bit(m.wedge_at_t) && !decode_uniform(d, P + 1, pos)) return "new wedge position out of range";
+      sd.wedge_pos.push_back(pos);
+      if (!stride) continue;
+      uint32_t sym = m.attr_ref.decode(d);
+      const size_t at = sd.wedge_attr.size();
+      sd.wedge_attr.resize(at + stride);  // before taking r: r may point into wedge_attr
+      const int32_t* r = nullptr;
+      if (sym == kEscape) return "attribute reference escape is not used in version 1.0";
+      if (sym) {
+        if (sym - 1 >= cx.cands.size()) return "attribute reference out of range";
+        uint32_t w = cx.cands[sym - 1];
+        if (w >= W && w - W >= j) return "attribute reference names a wedge not decoded yet";
+        r = attr_of(t, sd, w, W);
+      }
+      for (size_t k = 0; k < stride; ++k) {
+        int32_t res;
+        if (!m.attr[k].decode(d, res)) return "attribute residual out of range";
+        int64_t val = int64_t(r ? r[k] : 0) + res;
+        if (val < 0 || val > int64_t(max_attr(k))) return "attribute off the grid";
+        sd.wedge_attr[at + k] = int32_t(val);
+      }
+    }
+    uint32_t nt;
+    if (!m.n_tris.decode(d, nt) || nt > kMaxPerSplit) return "new triangle count out of range";
+    for (uint32_t i = 0; i < nt; ++i) {
+      std::array<uint32_t, 3> tri;
+      for (int k = 0; k < 3; ++k)
+        if (!decode_ref(d, m.tri_ref[k], cx, W + nw, tri[size_t(k)])) return "triangle wedge out of range";
+      uint32_t pmat = cx.corners.empty() ? 0 : t.triangle_material[cx.corners[0] / 3];
+      uint32_t ppart = cx.corners.empty() ? 0 : t.triangle_part[cx.corners[0] / 3];
+      uint32_t mat = pmat, part = ppart;
+      if (!d.bit(m.material_same)) {
+        if (!decode_uniform(d, uint32_t(t.material_count + 1), mat)) return "material out of range";
+        if (mat == t.material_count) mat = core::kNoMaterial;
+      }
+      if (!d.bit(m.part_same) && !decode_uniform(d, uint32_t(t.part_count), part)) return "part out of range";
+      sd.tris.push_back(tri);
+      sd.tri_material.push_back(mat);
+      sd.tri_part.push_back(part);
+    }
+    uint32_t n;
+    if (!m.n_moves.decode(d, n) || n > kMaxPerSplit) return "wedge move count out of range";
+    for (uint32_t i = 0; i < n; ++i) {
+      if (!decode_ref(d, m.move_ref, cx, W, v)) return "moved wedge out of range";
+      sd.moves.push_back(v);
+    }
+    if (!m.n_updates.decode(d, n) || n > kMaxPerSplit) return "wedge update count out of range";
+    for (uint32_t u = 0; u < n; ++u) {
+      uint32_t w;
+      if (!decode_ref(d, m.update_ref, cx, W, w)) return "updated wedge out of range";
+      sd.update_wedge.push_back(w);
+      for (size_t k = 0; k < stride; ++k) {
+        int32_t res;
+        if (!m.attr[k].decode(d, res)) return "attribute residual out of range";
+        int64_t val = int64_t(t.wedge_attributes[size_t(w) * stride + k]) + res;
+        if (val < 0 || val > int64_t(max_attr(k))) return "attribute off the grid";
+        sd.update_attr.push_back(int32_t(val));
+      }
+    }
+    for (size_t i = 0; i < cx.corners.size(); ++i) {
+      if (!d.bit(m.moved[std::min<size_t>(i, 7)])) continue;
+      if (!decode_ref(d, m.corner_ref, cx, W + nw, v)) return "moved corner wedge out of range";
+      sd.corners.push_back({cx.corners[i], v});
+    }
+    if (!m.n_extra.decode(d, n) || n > kMaxPerSplit) return "extra corner count out of range";
+    const uint32_t corners_after = 3 * (F + nt);
+    for (uint32_t i = 0; i < n; ++i) {
+      uint32_t c, w;
+      if (!decode_uniform(d, corners_after, c)) return "moved corner out of range";
+      if (!decode_ref(d, m.corner_ref, cx, W + nw, w)) return "moved corner wedge out of range";
+      sd.corners.push_back({c, w});
+    }
+    return "";
+  }
+};
+
+void write_batch_header(ByteWriter& w, size_t first, size_t count, const Topology& t) {
+  w.raw(kBatchMagic, 4);
+  w.u8(kFormatMajor);
+  w.u8(kFormatMinor);
+  w.u16(0);
+  w.u32(uint32_t(first));
+  w.u32(uint32_t(count));
+  w.u32(uint32_t(t.position.size()));
+  w.u32(uint32_t(t.wedge_position.size()));
+  w.u32(uint32_t(t.corner_wedge.size() / 3));
+  w.u32(0);  // payload bytes, patched
+}
+constexpr size_t kBatchHeader = 32;
+
+}  // namespace
+
+std::vector<uint8_t> encode_batch(const core::ProgressiveMesh& pm, const Quantization& q, Topology& t, size_t first,
+                                  size_t last, size_t max_bytes, size_t& end, FieldBits* bits) {
+  std::vector<uint8_t> payload;
+  RangeEncoder e(payload);
+  Coder coder(q, t.attribute_stride);
+  SplitData sd;
+  ByteWriter header;
+  write_batch_header(header, first, 0, t);
+  size_t i = first;
+  for (; i < last; ++i) {
+    from_record(pm, q, t, i, sd);
+    coder.encode(e, t, sd, bits);
+    apply(t, sd);
+    if (max_bytes && e.size_estimate() + kBatchHeader >= max_bytes) {
+      ++i;
+      break;
+    }
+  }
+  e.finish();
+  end = i;
+  header.put_u32_at(12, uint32_t(end - first));
+  header.put_u32_at(28, uint32_t(payload.size()));
+  header.raw(payload.data(), payload.size());
+  return std::move(header.bytes);
+}
+
+}  // namespace internal
+
+using namespace internal;
+
+Status decode_batch(const uint8_t* data, size_t size, DecodeState& st, const DecodeLimits& limits) {
+  ByteReader r(data, size);
+  if (size < 8 || std::memcmp(data, kBatchMagic, 4) != 0) return corrupt("not a Veneer refinement batch (bad magic)");
+  r.skip(4);
+  uint32_t major = r.u8(), minor = r.u8();
+  r.u16();
+  if (major != uint32_t(kFormatMajor))
+    return Status(StatusCode::kUnsupportedVersion, "batch format " + std::to_string(major) + "." + std::to_string(minor) +
+                                                        " (this build reads " + std::to_string(kFormatMajor) + ".x)");
+  uint32_t first = r.u32(), count = r.u32(), positions = r.u32(), wedges = r.u32(), triangles = r.u32(), payload = r.u32();
+  if (!r.ok()) return corrupt("batch header is truncated");
+  Topology& t = st.topology;
+  if (first != st.pm.splits.size())
+    return invalid_input("batch starts at split " + std::to_string(first) + " but the mesh has " +
+                         std::to_string(st.pm.splits.size()) + " splits applied");
+  if (positions != t.position.size() || wedges != t.wedge_position.size() || triangles != t.corner_wedge.size() / 3)
+    return corrupt("batch header counts do not match the mesh it applies to");
+  if (payload != r.remaining()) return corrupt("batch is truncated or has trailing bytes (payload " + std::to_string(payload) +
+                                               ", have " + std::to_string(r.remaining()) + ")");
+  if (size_t(count) + t.position.size() > limits.max_positions) return too_large("batch split count exceeds the decoder's limits");
+  // every split costs at least its vertex id and a few adaptive symbols; a count far beyond the
+  // payload is a lie (no allocation is sized by it)
+  if (count > 64 + size_t(payload) * 64) return corrupt("batch split count is implausible for its size");
+
+  RangeDecoder d(r.here(), payload);
+  Coder coder(st.quantization, t.attribute_stride);
+  SplitData sd;
+  if (!st.failed.empty()) return corrupt("an earlier batch failed (" + st.failed + "); decode again from the base");
+  // Splits are checked one by one before they touch the topology; a batch that fails half way
+  // leaves pm untouched (its rows are committed at the end) and the state marked failed.
+  Topology& trial = t;
+  auto fail = [&](Status s) {
+    st.failed = s.message();
+    return s;
+  };
+  core::ProgressiveMesh& pm = st.pm;
+  core::ProgressiveMesh out;  // rows of this batch
+  out.attribute_stride = pm.attribute_stride;
+  const size_t stride = pm.attribute_stride;
+  std::vector<core::VertexSplit> splits;
+  splits.reserve(std::min<size_t>(count, 1u << 16));
+  const Quantization& q = st.quantization;
+  auto dequant_row = [&](const int32_t* a) {
+    size_t k = 0;
+    for (const Grid& g : q.uv)
+      for (int dd = 0; dd < 2; ++dd, ++k) out.attributes.push_back(g.dequantize(a[k], dd));
+    if (q.normal.bits)
+      for (int dd = 0; dd < 3; ++dd, ++k) out.attributes.push_back(q.normal.dequantize(a[k], dd));
+    if (q.color.bits)
+      for (int dd = 0; dd < 4; ++dd, ++k) out.attributes.push_back(q.color.dequantize(a[k], dd));
+  };
+  const size_t rows0 = stride ? pm.attributes.size() / stride : 0;
+  auto rows = [&] { return uint32_t(rows0 + (stride ? out.attributes.size() / stride : 0)); };
+  for (uint32_t i = 0; i < count; ++i) {
+    const char* err = coder.decode(d, trial, sd);
+    if (*err) return fail(corrupt("batch split " + std::to_string(first + i) + ": " + err));
+    if (d.overrun() > 4) return fail(corrupt("batch payload ends inside split " + std::to_string(first + i)));
+    if (trial.corner_wedge.size() / 3 + sd.tris.size() > limits.max_triangles)
+      return fail(too_large("batch exceeds the triangle limit"));
+    core::VertexSplit s{};
+    s.vertex = sd.s;
+    for (int dd = 0; dd < 3; ++dd) {
+      s.vertex_position[size_t(dd)] = q.position.dequantize(sd.qs[size_t(dd)], dd);
+      s.new_position[size_t(dd)] = q.position.dequantize(sd.qt[size_t(dd)], dd);
+    }
+    s.error = error_value(sd.error_code);
+    const size_t base_tris = pm.new_triangles.size(), base_wedges = pm.new_wedges.size(), base_corners = pm.moved_corners.size(),
+                 base_updates = pm.wedge_updates.size(), base_moves = pm.wedge_moves.size();
+    s.wedges_begin = uint32_t(base_wedges + out.new_wedges.size());
+    for (size_t j = 0; j < sd.wedge_pos.size(); ++j) {
+      out.new_wedges.push_back({sd.wedge_pos[j], stride ? rows() : 0});
+      if (stride) dequant_row(&sd.wedge_attr[j * stride]);
+    }
+    s.wedges_end = uint32_t(base_wedges + out.new_wedges.size());
+    s.triangles_begin = uint32_t(base_tris + out.new_triangles.size());
+    for (size_t j = 0; j < sd.tris.size(); ++j)
+      out.new_triangles.push_back({{sd.tris[j][0], sd.tris[j][1], sd.tris[j][2]}, sd.tri_material[j], sd.tri_part[j]});
+    s.triangles_end = uint32_t(base_tris + out.new_triangles.size());
+    s.corners_begin = uint32_t(base_corners + out.moved_corners.size());
+    for (const auto& [c, w] : sd.corners) out.moved_corners.push_back({c, w});
+    s.corners_end = uint32_t(base_corners + out.moved_corners.size());
+    s.updates_begin = uint32_t(base_updates + out.wedge_updates.size());
+    for (size_t u = 0; u < sd.update_wedge.size(); ++u) {
+      out.wedge_updates.push_back({sd.update_wedge[u], stride ? rows() : 0});
+      if (stride) dequant_row(&sd.update_attr[u * stride]);
+    }
+    s.updates_end = uint32_t(base_updates + out.wedge_updates.size());
+    s.moves_begin = uint32_t(base_moves + out.wedge_moves.size());
+    out.wedge_moves.insert(out.wedge_moves.end(), sd.moves.begin(), sd.moves.end());
+    s.moves_end = uint32_t(base_moves + out.wedge_moves.size());
+    splits.push_back(s);
+    apply(trial, sd);
+  }
+  if (d.overrun() > 4) return fail(corrupt("batch payload is truncated"));
+  pm.splits.insert(pm.splits.end(), splits.begin(), splits.end());
+  pm.new_wedges.insert(pm.new_wedges.end(), out.new_wedges.begin(), out.new_wedges.end());
+  pm.new_triangles.insert(pm.new_triangles.end(), out.new_triangles.begin(), out.new_triangles.end());
+  pm.moved_corners.insert(pm.moved_corners.end(), out.moved_corners.begin(), out.moved_corners.end());
+  pm.wedge_updates.insert(pm.wedge_updates.end(), out.wedge_updates.begin(), out.wedge_updates.end());
+  pm.wedge_moves.insert(pm.wedge_moves.end(), out.wedge_moves.begin(), out.wedge_moves.end());
+  pm.attributes.insert(pm.attributes.end(), out.attributes.begin(), out.attributes.end());
+  if (pm.splits.size() == splits.size() && !splits.empty()) pm.base_error = splits.front().error;
+  ++st.batches_decoded;
+  return Status::ok();
+}
+
+}  // namespace veneer::proto

@@ -1,0 +1,145 @@
+// proto: the wire format between the server and every client (spec: proto/FORMAT.md).
+//
+// A model on the wire is
+//   manifest.json   what the model is (bounding box, materials, textures, levels, batches);
+//   base.vnb        the coarsest mesh: a small header, Draco bytes (sequential method, so the
+//                   decoder's point and face order is the encoder's), wedge->position links and
+//                   per-triangle material/part;
+//   batch-K.vns     consecutive vertex splits, range-coded, each batch decodable on arrival given
+//                   the state the previous ones left;
+//   textures/N.ext  the image files, unchanged.
+//
+// Positions and attributes live on one quantization grid (Draco's explicit quantization, the
+// same origin and step in the base and in the batches), so a client that decodes everything holds
+// exactly quantize(original): encode() quantizes the progressive mesh first and every level a
+// client rebuilds equals core::level() of that quantized record.
+//
+// Decoding never trusts its input: every count is bounded, every index checked against the
+// counts of the state it applies to, and errors are a Status (kCorrupt, kUnsupportedVersion,
+// kTooLarge), never a crash.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/asset.h"
+#include "core/progressive.h"
+#include "core/status.h"
+
+namespace veneer::proto {
+
+inline constexpr int kFormatMajor = 1;
+inline constexpr int kFormatMinor = 0;
+
+// One quantization grid: value = float(q) * (range / float(2^bits - 1)) + origin[i], in float
+// arithmetic, exactly as Draco dequantizes.
+struct Grid {
+  int bits = 0;                // 0: not present
+  int dims = 0;
+  std::array<float, 4> origin{0, 0, 0, 0};
+  float range = 1;
+
+  float delta() const;
+  uint32_t max_q() const { return bits >= 32 ? 0xffffffffu : (uint32_t(1) << bits) - 1; }
+  int32_t quantize(float v, int dim) const;  // clamped to [0, max_q]
+  float dequantize(int32_t q, int dim) const;
+};
+
+struct Quantization {
+  Grid position;
+  std::vector<Grid> uv;  // one per TEXCOORD set
+  Grid normal;           // bits 0 when the mesh has no normals
+  Grid color;            // bits 0 when the mesh has no colours
+};
+
+struct EncodeOptions {
+  int position_bits = 14;
+  int uv_bits = 12;
+  int normal_bits = 10;
+  int color_bits = 8;
+  size_t batch_bytes = 32 * 1024;  // cut a batch once it reaches about this size...
+  bool cut_at_levels = true;       // ...and at every level of the level table
+  int draco_speed = 5;
+  std::string model_id;            // written into the manifest
+};
+
+struct Encoded {
+  nlohmann::json manifest;                   // FORMAT.md "Manifest"
+  std::vector<uint8_t> base;                 // base.vnb
+  std::vector<std::vector<uint8_t>> batches;  // batch-K.vns, in order
+  core::ProgressiveMesh quantized;            // what a client rebuilds: the record on the grid
+  Quantization quantization;
+};
+
+// The grid encode() uses for `pm`.
+Quantization choose_quantization(const core::ProgressiveMesh& pm, const EncodeOptions& options);
+// `pm` with every position and attribute snapped to `q`.
+core::ProgressiveMesh quantize(const core::ProgressiveMesh& pm, const Quantization& q);
+
+// Encodes a progressive mesh (core/progressive.h). Textures are not copied: the manifest names
+// them "textures/<i><ext>" and the caller stores pm.base.images[i].bytes under that name
+// (texture_file_name()). Errors: kInvalidInput for a record that breaks its invariants,
+// kInternal when Draco fails.
+Result<Encoded> encode(const core::ProgressiveMesh& pm, const EncodeOptions& options);
+
+// "textures/3.png": where the manifest says image i lives, relative to the model.
+std::string texture_file_name(const core::Image& image, size_t index);
+
+// Bits spent per field over all batches, for the bench.
+struct BatchStats {
+  size_t splits = 0;
+  double bits_total = 0, bits_vertex = 0, bits_connectivity = 0, bits_geometry = 0, bits_attributes = 0,
+         bits_error = 0;
+};
+// Re-encodes `pm` (already quantized by `q`) and measures where the bits go.
+BatchStats measure_batches(const core::ProgressiveMesh& quantized, const Quantization& q);
+
+// ---- decoding ----
+
+// Connectivity a decoder keeps to read splits: corner->wedge, wedge->position, the corners at
+// every position, quantized values. Encoder and decoder update it with the same code.
+struct Topology {
+  size_t attribute_stride = 0;
+  std::vector<uint32_t> corner_wedge;            // index buffer
+  std::vector<uint32_t> triangle_material, triangle_part;
+  std::vector<uint32_t> wedge_position;
+  std::vector<int32_t> wedge_attributes;         // quantized, attribute_stride per wedge
+  std::vector<std::array<int32_t, 3>> position;  // quantized
+  std::vector<std::vector<uint32_t>> position_corners;  // unordered; sorted when read
+  int32_t error_code = 0;                        // last split's quantized error
+  size_t material_count = 0, part_count = 0;
+};
+
+struct DecodeState {
+  core::ProgressiveMesh pm;  // base + the splits decoded so far (materials etc. left empty)
+  Quantization quantization;
+  Topology topology;
+  size_t batches_decoded = 0;
+  std::string failed;  // set when a batch failed half way: the state cannot take more batches
+};
+
+struct DecodeLimits {
+  size_t max_positions = size_t(1) << 26;
+  size_t max_triangles = size_t(1) << 27;
+};
+
+// Decodes base.vnb. Errors: kCorrupt, kUnsupportedVersion, kTooLarge.
+Result<DecodeState> decode_base(const uint8_t* data, size_t size, const DecodeLimits& limits = {});
+// Decodes one batch and appends its splits to state.pm. The batch must start at the split the
+// state has reached. Header errors leave the state as it was; an error inside the splits leaves
+// state.pm as it was and marks the state failed (decode again from the base).
+Status decode_batch(const uint8_t* data, size_t size, DecodeState& state, const DecodeLimits& limits = {});
+
+// Checks a manifest's shape and values (types, counts, ranges, relative URLs without "..").
+Status validate_manifest(const nlohmann::json& manifest);
+
+// The materials, textures, samplers, parts and extensions a manifest carries, as an Asset with
+// an empty mesh; images get their name, mime type and uri ("textures/..."), bytes left empty
+// for the caller to fill.
+Result<core::Asset> asset_shell(const nlohmann::json& manifest);
+
+}  // namespace veneer::proto
