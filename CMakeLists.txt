@@ -12,6 +12,7 @@ option(VENEER_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(VENEER_BUILD_BENCHMARKS "Build the bench binaries" ON)
 option(VENEER_WERROR "Treat warnings as errors" OFF)
 option(VENEER_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(VENEER_FUZZ "Build the libFuzzer targets only (clang; see scripts/fuzz)" OFF)
 
 find_package(OpenMesh REQUIRED)                  # no version: the Debian config has no version file
 find_package(TinyGLTF 2.7 REQUIRED CONFIG)
@@ -30,6 +31,15 @@ target_compile_options(veneer_warnings INTERFACE
   $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>   # false positives inside OpenMesh PropertyT
   $<$<BOOL:${VENEER_WERROR}>:-Werror>)
 
+if(VENEER_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "VENEER_FUZZ needs clang (CXX=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+  set(VENEER_BUILD_TESTS OFF)
+endif()
+
 if(VENEER_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
@@ -40,6 +50,10 @@ include_directories(${PROJECT_SOURCE_DIR})
 
 add_subdirectory(core)
 add_subdirectory(proto)
+if(VENEER_FUZZ)
+  add_subdirectory(proto/fuzz)
+  return()
+endif()
 add_subdirectory(server)
 add_subdirectory(cli)
 

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <random>
 
 #include "core/io/import.h"
 #include "core/progressive.h"
@@ -116,6 +117,205 @@ TEST(Proto, QuantizedFullLevelIsWithinHalfAStepOfTheInput) {
   auto ca = coords(a), cf = coords(full);
   ASSERT_EQ(ca.size(), cf.size());
   for (size_t i = 0; i < ca.size(); ++i) ASSERT_LE(std::fabs(ca[i] - cf[i]), step * 0.5f + 1e-7f);
+}
+
+}  // namespace
+}  // namespace veneer
+
+// ---- golden files, rejection of bad bytes ----
+
+#include "proto/byte_io.h"
+#include "proto/range_coder.h"
+
+namespace veneer {
+namespace {
+
+std::vector<uint8_t> read_bytes(const std::string& path) {
+  std::vector<uint8_t> b;
+  if (FILE* f = std::fopen(path.c_str(), "rb")) {
+    int c;
+    while ((c = std::fgetc(f)) != EOF) b.push_back(uint8_t(c));
+    std::fclose(f);
+  }
+  return b;
+}
+
+void write_bytes(const std::string& path, const std::vector<uint8_t>& b) {
+  FILE* f = std::fopen(path.c_str(), "wb");
+  ASSERT_NE(f, nullptr) << path;
+  std::fwrite(b.data(), 1, b.size(), f);
+  std::fclose(f);
+}
+
+struct Golden {
+  proto::Encoded enc;
+  std::vector<std::vector<uint8_t>> files;  // base, then batches
+};
+
+Golden golden_encoding() {
+  core::ProgressiveMesh pm = build(test::make_grid(12));
+  proto::EncodeOptions eo;
+  eo.batch_bytes = 512;
+  eo.model_id = "golden-grid";
+  auto enc = proto::encode(pm, eo);
+  EXPECT_TRUE(enc.is_ok());
+  Golden g{std::move(enc).value(), {}};
+  g.files.push_back(g.enc.base);
+  for (const auto& b : g.enc.batches) g.files.push_back(b);
+  return g;
+}
+
+std::string golden_name(size_t i) {
+  return test::data_dir() + "/golden/grid-v1.0." + (i == 0 ? std::string("base") : "batch" + std::to_string(i - 1));
+}
+
+// The format is frozen per version: the same input encodes to the same bytes. After a deliberate
+// change, bump the version and run with VENEER_UPDATE_GOLDEN=1 (keeping the old files).
+TEST(ProtoGolden, GridEncodesToTheV1GoldenBytes) {
+  Golden g = golden_encoding();
+  ASSERT_GE(g.files.size(), 3u) << "expected several batches at 512 bytes";
+  if (std::getenv("VENEER_UPDATE_GOLDEN")) {
+    for (size_t i = 0; i < g.files.size(); ++i) write_bytes(golden_name(i), g.files[i]);
+    GTEST_SKIP() << "golden files rewritten";
+  }
+  for (size_t i = 0; i < g.files.size(); ++i) {
+    std::vector<uint8_t> want = read_bytes(golden_name(i));
+    ASSERT_FALSE(want.empty()) << golden_name(i) << " missing: run with VENEER_UPDATE_GOLDEN=1 after a deliberate change";
+    EXPECT_TRUE(want == g.files[i]) << golden_name(i) << " differs from this build's encoding";
+  }
+  EXPECT_FALSE(test::exists(golden_name(g.files.size()))) << "more golden batches than this build writes";
+}
+
+TEST(ProtoGolden, V1GoldenFilesStillDecodeToTheGrid) {
+  std::vector<uint8_t> base = read_bytes(golden_name(0));
+  ASSERT_FALSE(base.empty());
+  auto st = proto::decode_base(base.data(), base.size());
+  ASSERT_TRUE(st.is_ok()) << st.status().to_string();
+  for (size_t i = 1; test::exists(golden_name(i)); ++i) {
+    std::vector<uint8_t> b = read_bytes(golden_name(i));
+    ASSERT_TRUE(proto::decode_batch(b.data(), b.size(), *st).is_ok()) << golden_name(i);
+  }
+  core::RenderMesh m = core::render_base(st->pm);
+  ASSERT_TRUE(core::refine(m, st->pm, st->pm.splits.size()).is_ok());
+  EXPECT_EQ(m.indices.size() / 3, test::make_grid(12).mesh.triangle_count());
+}
+
+Result<proto::DecodeState> decode_all(const Golden& g, size_t batches) {
+  auto st = proto::decode_base(g.enc.base.data(), g.enc.base.size());
+  if (!st) return st.status();
+  for (size_t k = 0; k < batches; ++k) {
+    Status s = proto::decode_batch(g.enc.batches[k].data(), g.enc.batches[k].size(), *st);
+    if (!s) return s;
+  }
+  return st;
+}
+
+TEST(ProtoRejects, TruncatedBaseAndBatchGiveCorrupt) {
+  Golden g = golden_encoding();
+  for (size_t cut : {size_t(3), size_t(20), g.enc.base.size() / 2, g.enc.base.size() - 1}) {
+    auto st = proto::decode_base(g.enc.base.data(), cut);
+    ASSERT_FALSE(st.is_ok()) << cut;
+    EXPECT_EQ(st.status().code(), StatusCode::kCorrupt) << st.status().to_string();
+  }
+  const auto& b0 = g.enc.batches[0];
+  for (size_t cut : {size_t(5), size_t(31), b0.size() / 2, b0.size() - 1}) {
+    auto st = decode_all(g, 0);
+    ASSERT_TRUE(st.is_ok());
+    Status s = proto::decode_batch(b0.data(), cut, *st);
+    EXPECT_EQ(s.code(), StatusCode::kCorrupt) << cut << " " << s.to_string();
+    EXPECT_TRUE(st->pm.splits.empty()) << "a rejected batch appended splits";
+  }
+}
+
+TEST(ProtoRejects, WrongMagicAndVersion) {
+  Golden g = golden_encoding();
+  std::vector<uint8_t> b = g.enc.base;
+  b[0] = 'X';
+  EXPECT_EQ(proto::decode_base(b.data(), b.size()).status().code(), StatusCode::kCorrupt);
+  b = g.enc.base;
+  b[4] = 2;  // major 2
+  EXPECT_EQ(proto::decode_base(b.data(), b.size()).status().code(), StatusCode::kUnsupportedVersion);
+  auto st = decode_all(g, 0);
+  std::vector<uint8_t> batch = g.enc.batches[0];
+  batch[4] = 9;
+  EXPECT_EQ(proto::decode_batch(batch.data(), batch.size(), *st).code(), StatusCode::kUnsupportedVersion);
+  batch = g.enc.batches[0];
+  batch[1] = 'Z';
+  EXPECT_EQ(proto::decode_batch(batch.data(), batch.size(), *st).code(), StatusCode::kCorrupt);
+}
+
+TEST(ProtoRejects, BatchOutOfOrderOrForAnotherStateIsRefused) {
+  Golden g = golden_encoding();
+  auto st = decode_all(g, 0);
+  Status s = proto::decode_batch(g.enc.batches[1].data(), g.enc.batches[1].size(), *st);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidInput) << s.to_string();
+  // header counts that do not match the state
+  std::vector<uint8_t> b = g.enc.batches[0];
+  b[16] ^= 1;  // positions before
+  EXPECT_EQ(proto::decode_batch(b.data(), b.size(), *st).code(), StatusCode::kCorrupt);
+}
+
+TEST(ProtoRejects, SplitVertexPastThePositionCountIsCaught) {
+  Golden g = golden_encoding();
+  size_t k = 0;
+  auto st = decode_all(g, 0);
+  while ((st->topology.position.size() & (st->topology.position.size() - 1)) == 0 && k < g.enc.batches.size())
+    st = decode_all(g, ++k);  // a state whose position count is not a power of two
+  const uint32_t P = uint32_t(st->topology.position.size());
+  const size_t applied = st->pm.splits.size();
+  const int bits = proto::bit_length(P - 1);
+  ASSERT_GT((1u << bits) - 1, P - 1) << "need a position count that is not a power of two";
+  std::vector<uint8_t> payload;
+  proto::RangeEncoder e(payload);
+  e.direct((1u << bits) - 1, bits);  // s = 2^bits - 1 >= P
+  e.finish();
+  proto::ByteWriter w;
+  w.raw(reinterpret_cast<const uint8_t*>("VNSB"), 4);
+  w.u8(1), w.u8(0), w.u16(0), w.u32(uint32_t(applied)), w.u32(1), w.u32(P), w.u32(uint32_t(st->topology.wedge_position.size())),
+      w.u32(uint32_t(st->topology.corner_wedge.size() / 3)), w.u32(uint32_t(payload.size()));
+  w.raw(payload.data(), payload.size());
+  Status s = proto::decode_batch(w.bytes.data(), w.bytes.size(), *st);
+  EXPECT_EQ(s.code(), StatusCode::kCorrupt);
+  EXPECT_NE(s.message().find("vertex out of range"), std::string::npos) << s.message();
+  EXPECT_EQ(st->pm.splits.size(), applied);
+}
+
+TEST(ProtoRejects, AbsurdCountsAllocateNothing) {
+  Golden g = golden_encoding();
+  std::vector<uint8_t> b = g.enc.base;
+  for (int i = 0; i < 4; ++i) b[8 + size_t(i)] = 0xff;  // 4 billion positions
+  EXPECT_EQ(proto::decode_base(b.data(), b.size()).status().code(), StatusCode::kTooLarge);
+  auto st = decode_all(g, 0);
+  std::vector<uint8_t> batch = g.enc.batches[0];
+  for (int i = 0; i < 4; ++i) batch[12 + size_t(i)] = 0xff;  // 4 billion splits
+  Status s = proto::decode_batch(batch.data(), batch.size(), *st);
+  EXPECT_TRUE(s.code() == StatusCode::kTooLarge || s.code() == StatusCode::kCorrupt) << s.to_string();
+}
+
+// Random bit flips: every outcome is a Status or a valid mesh, never a crash (run under ASan by
+// scripts/test's sanitizer pass and the fuzzers).
+TEST(ProtoRejects, BitFlippedBatchesNeverCrashAndLeaveValidMeshes) {
+  Golden g = golden_encoding();
+  std::mt19937 rng(7);
+  int rejected = 0, accepted = 0;
+  for (int round = 0; round < 300; ++round) {
+    auto st = decode_all(g, 0);
+    std::vector<uint8_t> b = g.enc.batches[0];
+    size_t at = 32 + rng() % (b.size() - 32);  // inside the payload
+    b[at] ^= uint8_t(1u << (rng() % 8));
+    Status s = proto::decode_batch(b.data(), b.size(), *st);
+    if (!s) {
+      ++rejected;
+      continue;
+    }
+    ++accepted;
+    core::RenderMesh m = core::render_base(st->pm);
+    Status r = core::refine(m, st->pm, st->pm.splits.size());
+    ASSERT_TRUE(r.is_ok()) << "decoder accepted a batch that refine rejects: " << r.to_string();
+    for (uint32_t i : m.indices) ASSERT_LT(i, m.wedge_position.size());
+  }
+  EXPECT_GT(rejected, 0);
+  std::printf("bit flips: %d rejected, %d decoded to a valid (different) mesh\n", rejected, accepted);
 }
 
 }  // namespace
