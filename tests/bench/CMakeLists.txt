@@ -24,3 +24,8 @@ target_compile_definitions(bench_decimate PRIVATE
 add_executable(bench_refine refine_bench.cpp)
 target_link_libraries(bench_refine PRIVATE veneer_core veneer_warnings)
 target_compile_definitions(bench_refine PRIVATE VENEER_SHARED_MODELS_DIR="${VENEER_SHARED_MODELS}")
+
+# bench_proto: bytes of the wire format per field, against Draco single-rate, and decode speed
+add_executable(bench_proto proto_bench.cpp)
+target_link_libraries(bench_proto PRIVATE veneer_proto veneer_warnings TinyGLTF::TinyGLTF draco::draco)
+target_compile_definitions(bench_proto PRIVATE VENEER_SHARED_MODELS_DIR="${VENEER_SHARED_MODELS}")

@@ -1,0 +1,124 @@
+// bench_proto: what the wire format costs, one line per model. Not a test.
+//   base bytes; bits per split overall and per field (vertex id, connectivity, geometry, UVs and
+//   other attributes, error); the whole progressive stream (base + batches) against Draco
+//   single-rate (edgebreaker, speed 5) of the full mesh at the same quantization; and the
+//   client's decode + refine rate.
+//   usage: bench_proto [MODEL...]   (default: the shared furniture set)
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include <draco/compression/encode.h>
+#include <draco/mesh/mesh.h>
+
+#include "core/io/import.h"
+#include "core/progressive.h"
+#include "core/refine.h"
+#include "proto/proto.h"
+
+using namespace veneer;
+
+namespace {
+
+size_t draco_single_rate(const core::Mesh& m, const proto::EncodeOptions& o) {
+  draco::Mesh dm;
+  const size_t nw = m.wedge_count();
+  dm.set_num_points(uint32_t(nw));
+  dm.SetNumFaces(m.triangle_count());
+  for (size_t t = 0; t < m.triangle_count(); ++t)
+    dm.SetFace(draco::FaceIndex(uint32_t(t)), {draco::PointIndex(m.triangles[t][0]), draco::PointIndex(m.triangles[t][1]),
+                                               draco::PointIndex(m.triangles[t][2])});
+  auto add = [&](draco::GeometryAttribute::Type type, int dims, auto get) {
+    draco::GeometryAttribute ga;
+    ga.Init(type, nullptr, uint8_t(dims), draco::DT_FLOAT32, false, int64_t(sizeof(float)) * dims, 0);
+    int id = dm.AddAttribute(ga, true, uint32_t(nw));
+    for (size_t w = 0; w < nw; ++w) dm.attribute(id)->SetAttributeValue(draco::AttributeValueIndex(uint32_t(w)), get(w));
+  };
+  add(draco::GeometryAttribute::POSITION, 3, [&](size_t w) { return m.positions[m.wedge_position[w]].data(); });
+  for (const auto& set : m.uv) add(draco::GeometryAttribute::TEX_COORD, 2, [&](size_t w) { return set[w].data(); });
+  if (m.has_normals()) add(draco::GeometryAttribute::NORMAL, 3, [&](size_t w) { return m.normal[w].data(); });
+  if (m.has_colors()) add(draco::GeometryAttribute::COLOR, 4, [&](size_t w) { return m.color[w].data(); });
+  dm.DeduplicateAttributeValues();
+  dm.DeduplicatePointIds();
+  draco::Encoder enc;
+  enc.SetAttributeQuantization(draco::GeometryAttribute::POSITION, o.position_bits);
+  enc.SetAttributeQuantization(draco::GeometryAttribute::TEX_COORD, o.uv_bits);
+  enc.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, o.normal_bits);
+  enc.SetAttributeQuantization(draco::GeometryAttribute::COLOR, o.color_bits);
+  enc.SetEncodingMethod(draco::MESH_EDGEBREAKER_ENCODING);
+  enc.SetSpeedOptions(5, 5);
+  draco::EncoderBuffer buf;
+  if (!enc.EncodeMeshToBuffer(dm, &buf).ok()) return 0;
+  return buf.size();
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> models;
+  for (int i = 1; i < argc; ++i) models.push_back(argv[i]);
+  if (models.empty())
+    for (const char* m : {"GlamVelvetSofa/glTF-Binary/GlamVelvetSofa.glb", "SheenChair/glTF/SheenChair.gltf",
+                          "WickerChair/glTF-Binary/WickerChair.glb", "sofa_03/sofa_03_1k.gltf",
+                          "wooden_bookshelf_worn/wooden_bookshelf_worn_1k.gltf",
+                          "painted_wooden_cabinet/painted_wooden_cabinet_1k.gltf",
+                          "painted_wooden_stool/painted_wooden_stool_1k.gltf"})
+      models.push_back(std::string(VENEER_SHARED_MODELS_DIR) + "/" + m);
+  std::printf("%-26s %7s %7s %7s %8s %6s %6s %6s %6s %6s %6s %9s %9s %6s %12s\n", "model", "faces", "splits", "base B",
+              "batch B", "bits/s", "vert", "conn", "geom", "attr", "err", "stream B", "draco B", "ratio", "decode spl/s");
+  double sum_bits = 0, sum_ratio = 0;
+  int n_models = 0;
+  for (const std::string& path : models) {
+    std::string name = path.substr(path.find_last_of('/') + 1);
+    auto a = core::import_file(path);
+    if (!a.is_ok()) {
+      std::printf("%-26s skipped: %s\n", name.c_str(), a.status().message().c_str());
+      continue;
+    }
+    auto pm = core::build_progressive(*a, {});
+    if (!pm.is_ok()) continue;
+    proto::EncodeOptions eo;
+    auto enc = proto::encode(*pm, eo);
+    if (!enc.is_ok()) {
+      std::printf("%-26s encode failed: %s\n", name.c_str(), enc.status().message().c_str());
+      continue;
+    }
+    size_t batch_bytes = 0;
+    for (const auto& b : enc->batches) batch_bytes += b.size();
+    const size_t n = enc->quantized.splits.size();
+    proto::BatchStats bs = proto::measure_batches(enc->quantized, enc->quantization);
+    const double per = double(std::max<size_t>(n, 1));
+    core::Asset full = core::level(enc->quantized, n);
+    size_t single = draco_single_rate(full.mesh, eo);
+    const size_t stream = enc->base.size() + batch_bytes;
+    double best = 1e30;
+    for (int rep = 0; rep < 3; ++rep) {
+      auto t0 = std::chrono::steady_clock::now();
+      auto st = proto::decode_base(enc->base.data(), enc->base.size());
+      core::RenderMesh m = core::render_base(st->pm);
+      for (const auto& b : enc->batches) {
+        if (!proto::decode_batch(b.data(), b.size(), *st).is_ok()) return 1;
+        if (!core::refine(m, st->pm, st->pm.splits.size() - m.splits_applied).is_ok()) return 1;
+      }
+      best = std::min(best, seconds_since(t0));
+    }
+    double bits = 8.0 * double(batch_bytes) / per;
+    double ratio = single ? double(stream) / double(single) : 0;
+    std::printf("%-26s %7zu %7zu %7zu %8zu %6.1f %6.1f %6.1f %6.1f %6.1f %6.1f %9zu %9zu %6.2f %12.0f\n", name.c_str(),
+                a->mesh.triangle_count(), n, enc->base.size(), batch_bytes, bits, bs.bits_vertex / per,
+                bs.bits_connectivity / per, bs.bits_geometry / per, bs.bits_attributes / per, bs.bits_error / per, stream,
+                single, ratio, double(n) / best);
+    sum_bits += bits;
+    sum_ratio += ratio;
+    ++n_models;
+  }
+  if (n_models)
+    std::printf("mean over %d models: %.1f bits/split (target <= 48), stream / single-rate Draco %.2f (target <= 1.3)\n",
+                n_models, sum_bits / n_models, sum_ratio / n_models);
+  return 0;
+}
