@@ -1,0 +1,1461 @@
+// Veneer's browser client: turns a model of `veneer serve` into a three.js mesh that sharpens while
+// it loads. The second implementation of proto/FORMAT.md (the first is proto/, C++); the render
+// side follows core/refine.cpp (RenderMesh) so both build the same buffers, split for split.
+//
+//   import * as THREE from 'three';                  // an import map must resolve 'three'
+//   import { VeneerModel } from '/web/veneer-client.mjs';
+//   const model = new VeneerModel('/v1/models/<id>');
+//   await model.load();                              // manifest + base (Draco in a Web Worker)
+//   scene.add(model.object);                         // a THREE.Mesh, one group per material
+//   model.addEventListener('progress', (e) => console.log(e.detail.faces, e.detail.bytes));
+//   await model.refineTo({ faces: 5000 });           // or { splits }, { level: 'full' },
+//                                                    // or { pixels: 1, camera, height }
+//   // each frame: model.update(camera, renderer.domElement.height) refines (and coarsens, with
+//   // autoCoarsen) to keep the screen-space error under options.errorPixels
+//
+// Layout on the GPU. The vertex buffers (position, normal, uv, uv1.., color; one vertex per
+// wedge, in wedge order) and the index buffer are allocated once for the full level
+// (manifest.full) and updated in place with addUpdateRange. Splits append triangles of any
+// material, so the GPU index buffer is cut into one region per material (plus one for triangles
+// without a material); a triangle keeps its slot in its material's region, and geometry.groups
+// holds one group per region: {start: region start, count: 3 * triangles so far}. Triangles are
+// appended and truncated last-in first-out, so a region's used part stays contiguous. When a
+// region fills up (the manifest has no per-material face counts) the index is laid out again,
+// larger. The wire-order index buffer (FORMAT.md's corner ids) is kept on the CPU for the splits
+// and for hash().
+import * as THREE from 'three';
+
+const NONE = 0xffffffff;
+const MAX_PER_SPLIT = 65536;
+const ERROR_CODE_ZERO = 2047;
+const ESCAPE = 63;
+const BLOCK = 6; // dirty tracking granularity: 64 elements
+
+export class VeneerError extends Error {
+  constructor(message) {
+    super(message);
+    this.name = 'VeneerError';
+  }
+}
+const corrupt = (m) => new VeneerError(m);
+
+// ---------------------------------------------------------------- small pieces
+
+// 32-bit FNV-1a over bytes, continued from `h` (the hash of lod_hash and hash()).
+export function fnv1a32(bytes, h = 0x811c9dc5) {
+  for (let i = 0; i < bytes.length; i++) h = Math.imul(h ^ bytes[i], 16777619) >>> 0;
+  return h >>> 0;
+}
+
+function grow(arr, need) {
+  if (need <= arr.length) return arr;
+  const b = new arr.constructor(Math.max(need, arr.length * 2, 64));
+  b.set(arr);
+  return b;
+}
+
+class Reader {
+  constructor(bytes, offset = 0, end = bytes.length) {
+    this.b = bytes;
+    this.p = offset;
+    this.end = end;
+    this.dv = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+  }
+  need(n, what) {
+    if (this.end - this.p < n) throw corrupt(`${what} is truncated`);
+  }
+  u8(what = 'data') { this.need(1, what); return this.b[this.p++]; }
+  u16(what = 'data') { this.need(2, what); const v = this.dv.getUint16(this.p, true); this.p += 2; return v; }
+  u32(what = 'data') { this.need(4, what); const v = this.dv.getUint32(this.p, true); this.p += 4; return v; }
+  f32(what = 'data') { this.need(4, what); const v = this.dv.getFloat32(this.p, true); this.p += 4; return v; }
+  // LEB128, at most 10 bytes; returned modulo 2^32 * 2^21 (values here are far smaller)
+  varint(what = 'data') {
+    let v = 0, mul = 1;
+    for (let i = 0; i < 10; i++) {
+      const b = this.u8(what);
+      v += (b & 0x7f) * mul;
+      if (!(b & 0x80)) return v;
+      mul *= 128;
+    }
+    throw corrupt(`${what}: varint longer than 10 bytes`);
+  }
+}
+
+const unzigzag = (z) => (z >>> 1) ^ -(z & 1);
+const bitLength = (v) => (v === 0 ? 0 : 32 - Math.clz32(v));
+
+// One quantization grid (FORMAT.md section 2), dequantizing exactly like Draco in binary32.
+class Grid {
+  constructor(bits, origin, range) {
+    this.bits = bits;
+    this.dims = origin.length;
+    this.origin = origin.map(Math.fround);
+    this.range = Math.fround(range);
+    this.max = bits >= 32 ? 0xffffffff : 2 ** bits - 1;
+    this.delta = Math.fround(this.range / this.max);
+  }
+  dequantize(q, d) { return Math.fround(Math.fround(Math.fround(q) * this.delta) + this.origin[d]); }
+  quantize(v, d) {
+    const q = Math.floor(Math.fround(v - this.origin[d]) * (this.max / this.range) + 0.5);
+    if (!(q > 0)) return 0;
+    return q > this.max ? this.max : q;
+  }
+}
+
+function readGrid(r, dims) {
+  const bits = r.u8('grid');
+  const origin = [];
+  for (let d = 0; d < dims; d++) origin.push(r.f32('grid'));
+  const range = r.f32('grid');
+  if (!(bits >= 1 && bits <= 30) || !Number.isFinite(range) || !(range > 0) || !origin.every(Number.isFinite))
+    throw corrupt('base mesh quantization header is invalid');
+  return new Grid(bits, origin, range);
+}
+
+// ---------------------------------------------------------------- range decoder (FORMAT.md 4.1)
+
+class RangeDecoder {
+  constructor(bytes, start, end) {
+    this.b = bytes;
+    this.p = start;
+    this.end = end;
+    this.range = 0xffffffff;
+    this.code = 0;
+    this.overrun = 0;
+    for (let i = 0; i < 5; i++) this.code = ((this.code << 8) | this.next()) >>> 0;
+  }
+  next() {
+    if (this.p < this.end) return this.b[this.p++];
+    this.overrun++;
+    return 0;
+  }
+  bit(probs, i) {
+    const prob = probs[i];
+    const bound = (this.range >>> 11) * prob; // < 2^32, exact
+    let b;
+    if (this.code < bound) {
+      this.range = bound;
+      probs[i] = prob + ((2048 - prob) >> 5);
+      b = 0;
+    } else {
+      this.code -= bound;
+      this.range -= bound;
+      probs[i] = prob - (prob >> 5);
+      b = 1;
+    }
+    while (this.range < 0x1000000) {
+      this.range = (this.range << 8) >>> 0;
+      this.code = ((this.code << 8) | this.next()) >>> 0;
+    }
+    return b;
+  }
+  direct(n) {
+    let v = 0;
+    while (n-- > 0) {
+      this.range >>>= 1;
+      let b = 0;
+      if (this.code >= this.range) {
+        this.code -= this.range;
+        b = 1;
+      }
+      v = v * 2 + b;
+      while (this.range < 0x1000000) {
+        this.range = (this.range << 8) >>> 0;
+        this.code = ((this.code << 8) | this.next()) >>> 0;
+      }
+    }
+    return v;
+  }
+  tree(p) { // Tree(6): p has 64 entries
+    let m = 1;
+    for (let i = 0; i < 6; i++) m = (m << 1) | this.bit(p, m);
+    return m - 64;
+  }
+  uint(model) { // model: {tree: Uint16Array(64), second: Uint16Array(33)}; -1 when corrupt
+    const n = this.tree(model.tree);
+    if (n > 32) return -1;
+    if (n < 2) return n;
+    const hi = 2 | this.bit(model.second, n);
+    const lo = this.direct(n - 2);
+    return hi * 2 ** (n - 2) + lo;
+  }
+  sint(model) { // NaN when corrupt
+    const z = this.uint(model);
+    if (z < 0) return NaN;
+    return unzigzag(z);
+  }
+  uniform(n) { // -1 when out of range
+    if (n === 0) return -1;
+    const v = this.direct(bitLength(n - 1));
+    return v < n ? v : -1;
+  }
+}
+
+const probs = (n) => new Uint16Array(n).fill(1024);
+const uintModel = () => ({ tree: probs(64), second: probs(33) });
+
+class Models {
+  constructor(stride) {
+    this.error = uintModel();
+    this.ds = [uintModel(), uintModel(), uintModel()];
+    this.dt = [uintModel(), uintModel(), uintModel()];
+    this.nWedges = uintModel();
+    this.nTris = uintModel();
+    this.nMoves = uintModel();
+    this.nUpdates = uintModel();
+    this.nExtra = uintModel();
+    this.flags = probs(3); // at_t, same_material, same_part
+    this.attrRef = probs(64);
+    this.attr = [];
+    for (let k = 0; k < stride; k++) this.attr.push(uintModel());
+    this.triRef = [probs(64), probs(64), probs(64)];
+    this.moveRef = probs(64);
+    this.updateRef = probs(64);
+    this.cornerRef = probs(64);
+    this.moved = probs(8);
+  }
+}
+
+// ---------------------------------------------------------------- decoded record
+
+// Base + decoded splits, the shape of core::ProgressiveMesh: per split its vertex, S' and T',
+// error and [begin, end) rows of new wedges, new triangles, moved corners, wedge updates and
+// wedge moves. Attribute rows are dequantized floats.
+class Record {
+  constructor(stride) {
+    this.stride = stride;
+    this.splits = 0;
+    this.sVertex = new Uint32Array(64);
+    this.sPos = new Float32Array(64 * 6);
+    this.sError = new Float32Array(64);
+    this.sOff = new Uint32Array(64 * 10); // wb we tb te cb ce ub ue mb me
+    this.nw = 0; this.nwPos = new Uint32Array(64); this.nwAttr = new Float32Array(64 * stride);
+    this.nt = 0; this.ntWedge = new Uint32Array(192); this.ntMat = new Uint32Array(64); this.ntPart = new Uint32Array(64);
+    this.mc = 0; this.mcCorner = new Uint32Array(64); this.mcWedge = new Uint32Array(64);
+    this.up = 0; this.upWedge = new Uint32Array(64); this.upAttr = new Float32Array(64 * stride);
+    this.mv = 0; this.mvWedge = new Uint32Array(64);
+  }
+  mark() { return [this.splits, this.nw, this.nt, this.mc, this.up, this.mv]; }
+  reset(m) { [this.splits, this.nw, this.nt, this.mc, this.up, this.mv] = m; }
+  // faces, wedges with the first k splits (k <= splits), relative to the base counts
+  trisBefore(k) { return k < this.splits ? this.sOff[k * 10 + 2] : this.nt; }
+  wedgesBefore(k) { return k < this.splits ? this.sOff[k * 10] : this.nw; }
+}
+
+// ---------------------------------------------------------------- base (FORMAT.md section 3)
+
+function parseBaseHeader(bytes) {
+  if (bytes.length < 8 || bytes[0] !== 0x56 || bytes[1] !== 0x4e || bytes[2] !== 0x42 || bytes[3] !== 0x4d)
+    throw corrupt('not a Veneer base mesh (bad magic)');
+  const r = new Reader(bytes, 4);
+  const major = r.u8(), minor = r.u8();
+  r.u16();
+  if (major !== 1) throw new VeneerError(`base mesh format ${major}.${minor} (this client reads 1.x)`);
+  const h = { P: r.u32('base header'), W: r.u32('base header'), F: r.u32('base header'), M: r.u32('base header'),
+    N: r.u32('base header'), uvSets: r.u8('base header'), normals: r.u8('base header'), colors: r.u8('base header') };
+  r.u8('base header');
+  if (h.P > 2 ** 26 || h.W > 2 ** 28 || h.F > 2 ** 27 || h.M > 2 ** 20 || h.N > 2 ** 20)
+    throw corrupt('base mesh counts exceed the decoder\'s limits');
+  if (h.uvSets > 8 || h.normals > 1 || h.colors > 1) throw corrupt('base mesh header has invalid flags');
+  if (h.P === 0 || h.W < h.P || h.F === 0) throw corrupt('base mesh header has inconsistent counts');
+  const q = { position: readGrid(r, 3), uv: [], normal: null, color: null };
+  for (let s = 0; s < h.uvSets; s++) q.uv.push(readGrid(r, 2));
+  if (h.normals) q.normal = readGrid(r, 3);
+  if (h.colors) q.color = readGrid(r, 4);
+  h.q = q;
+  h.diagonal = r.f32('base header');
+  const dracoBytes = r.u32('base header');
+  if (dracoBytes > r.end - r.p) throw corrupt('base mesh Draco block is truncated');
+  h.draco = bytes.slice(r.p, r.p + dracoBytes);
+  h.trailer = r.p + dracoBytes;
+  h.stride = 2 * h.uvSets + (h.normals ? 3 : 0) + (h.colors ? 4 : 0);
+  // grid of each attribute row component
+  h.rowGrids = [];
+  h.rowDims = [];
+  for (const g of q.uv) for (let d = 0; d < 2; d++) { h.rowGrids.push(g); h.rowDims.push(d); }
+  if (q.normal) for (let d = 0; d < 3; d++) { h.rowGrids.push(q.normal); h.rowDims.push(d); }
+  if (q.color) for (let d = 0; d < 4; d++) { h.rowGrids.push(q.color); h.rowDims.push(d); }
+  return h;
+}
+
+function readRuns(r, n, limit, what) {
+  const out = new Uint32Array(n);
+  let at = 0;
+  while (at < n) {
+    const run = r.varint(what), v = r.varint(what);
+    if (run === 0 || run > n - at || v > limit) throw corrupt(`base mesh ${what} are invalid`);
+    out.fill(v === 0 ? NONE : v - 1, at, at + run);
+    at += run;
+  }
+  return out;
+}
+
+// The decoded Draco block + the trailer -> the base mesh, checked like proto::decode_base.
+function finishBase(bytes, h, dm) {
+  const { P, W, F } = h;
+  const expected = 1 + h.uvSets + h.normals + h.colors;
+  if (dm.points !== W || dm.faces !== F || dm.attributes.length !== expected)
+    throw corrupt('base mesh Draco block does not match its header (points, faces or attributes)');
+  const r = new Reader(bytes, h.trailer);
+  const wedgePos = new Uint32Array(W);
+  let prev = 0;
+  for (let i = 0; i < W; i++) {
+    const p = prev + unzigzag(r.varint('base mesh wedge links') % 4294967296);
+    if (p < 0 || p >= P) throw corrupt(`base mesh wedge ${i} names a position out of range`);
+    wedgePos[i] = p;
+    prev = p;
+  }
+  const triMat = readRuns(r, F, h.M, 'material runs');
+  const triPart = readRuns(r, F, h.N, 'part runs');
+  for (let t = 0; t < F; t++) if (triPart[t] === NONE) throw corrupt('base mesh triangle without a part');
+  const indices = dm.indices;
+  for (let i = 0; i < indices.length; i++) if (indices[i] >= W) throw corrupt('base mesh face names a point out of range');
+  const onGrid = (att, g, what) => {
+    if (att.components !== g.dims) throw corrupt(`base mesh ${what} have ${att.components} components, not ${g.dims}`);
+    const v = att.values;
+    for (let i = 0; i < v.length; i++) {
+      const d = i % g.dims;
+      if (g.dequantize(g.quantize(v[i], d), d) !== v[i]) throw corrupt(`base mesh ${what} are not on the header's grid`);
+    }
+  };
+  onGrid(dm.attributes[0], h.q.position, 'positions');
+  const wxyz = dm.attributes[0].values;
+  const positions = new Float32Array(P * 3);
+  const seen = new Uint8Array(P);
+  for (let w = 0; w < W; w++) {
+    const p = wedgePos[w];
+    if (seen[p]) {
+      for (let d = 0; d < 3; d++)
+        if (!Object.is(positions[p * 3 + d], wxyz[w * 3 + d])) throw corrupt('base mesh wedges of one position disagree');
+    } else {
+      for (let d = 0; d < 3; d++) positions[p * 3 + d] = wxyz[w * 3 + d];
+      seen[p] = 1;
+    }
+  }
+  // attribute rows, wedge-major
+  const stride = h.stride;
+  const rows = new Float32Array(W * stride);
+  let att = 1, k = 0;
+  const put = (a, dims) => {
+    for (let w = 0; w < W; w++) for (let d = 0; d < dims; d++) rows[w * stride + k + d] = a.values[w * dims + d];
+    k += dims;
+  };
+  for (let s = 0; s < h.uvSets; s++) { onGrid(dm.attributes[att], h.q.uv[s], 'UVs'); put(dm.attributes[att++], 2); }
+  if (h.normals) { onGrid(dm.attributes[att], h.q.normal, 'normals'); put(dm.attributes[att++], 3); }
+  if (h.colors) { onGrid(dm.attributes[att], h.q.color, 'colours'); put(dm.attributes[att++], 4); }
+  return { positions, wedgePos, rows, indices, triMat, triPart };
+}
+
+// ---------------------------------------------------------------- batches (FORMAT.md section 4)
+
+// The decoder's topology (proto::Topology): quantized values, corners per position.
+class Topology {
+  constructor(h, base) {
+    const { P, W, F, stride } = h;
+    this.h = h;
+    this.stride = stride;
+    this.P = P; this.W = W; this.F = F;
+    this.M = h.M; this.N = h.N;
+    this.pos = new Int32Array(P * 3);
+    const g = h.q.position;
+    for (let p = 0; p < P; p++) for (let d = 0; d < 3; d++) this.pos[p * 3 + d] = g.quantize(base.positions[p * 3 + d], d);
+    this.wedgePos = base.wedgePos.slice();
+    this.wedgeAttr = new Int32Array(W * stride);
+    for (let w = 0; w < W; w++)
+      for (let k = 0; k < stride; k++) this.wedgeAttr[w * stride + k] = h.rowGrids[k].quantize(base.rows[w * stride + k], h.rowDims[k]);
+    this.cornerWedge = base.indices.slice();
+    this.triMat = base.triMat.slice();
+    this.triPart = base.triPart.slice();
+    this.posCorners = [];
+    for (let p = 0; p < P; p++) this.posCorners.push([]);
+    for (let c = 0; c < F * 3; c++) this.posCorners[this.wedgePos[this.cornerWedge[c]]].push(c);
+    this.errorCode = 0;
+    this.rowMax = h.rowGrids.map((gr) => gr.max);
+    // split context
+    this.corners = [];
+    this.cands = [];
+    this.markArr = new Uint32Array(W + 64);
+    this.slot = new Uint32Array(W + 64);
+    this.stamp = 0;
+    // the split being decoded
+    this.sd = { s: 0, qs: [0, 0, 0], qt: [0, 0, 0], error: 0, wedgePos: [], wedgeAttr: [], tris: [], triMat: [], triPart: [],
+      moves: [], updWedge: [], updAttr: [], corners: [] };
+  }
+
+  addCand(w) {
+    if (this.markArr[w] === this.stamp) return;
+    this.markArr[w] = this.stamp;
+    this.slot[w] = this.cands.length;
+    this.cands.push(w);
+  }
+  buildContext(s, firstNew, nNew) {
+    if (++this.stamp === 0x100000000) { this.markArr.fill(0); this.stamp = 1; }
+    const need = firstNew + nNew;
+    if (this.markArr.length < need) {
+      this.markArr = grow(this.markArr, need + (need >> 1) + 16);
+      this.slot = grow(this.slot, this.markArr.length);
+    }
+    const C = this.posCorners[s].slice().sort((a, b) => a - b);
+    this.corners = C;
+    this.cands.length = 0;
+    for (let j = 0; j < nNew; j++) this.addCand(firstNew + j);
+    const cw = this.cornerWedge;
+    for (let i = 0; i < C.length; i++) this.addCand(cw[C[i]]);
+    for (let i = 0; i < C.length; i++) {
+      const c = C[i], b = c - (c % 3);
+      this.addCand(cw[b + ((c % 3) + 1) % 3]);
+      this.addCand(cw[b + ((c % 3) + 2) % 3]);
+    }
+  }
+  // a wedge reference: -1 when corrupt
+  ref(d, model, n) {
+    const sym = d.tree(model);
+    if (sym === ESCAPE) return d.uniform(n);
+    if (sym >= this.cands.length) return -1;
+    const w = this.cands[sym];
+    return w < n ? w : -1;
+  }
+
+  // Decodes one split into this.sd (FORMAT.md 4.3); returns '' or what is wrong.
+  decodeSplit(d, m) {
+    const stride = this.stride, P = this.P, W = this.W, F = this.F, sd = this.sd;
+    sd.wedgePos.length = 0; sd.wedgeAttr.length = 0; sd.tris.length = 0; sd.triMat.length = 0; sd.triPart.length = 0;
+    sd.moves.length = 0; sd.updWedge.length = 0; sd.updAttr.length = 0; sd.corners.length = 0;
+    const s = d.uniform(P);
+    if (s < 0) return 'split vertex out of range';
+    sd.s = s;
+    const de = d.uint(m.error);
+    if (de < 0 || de > ERROR_CODE_ZERO || this.errorCode + de > ERROR_CODE_ZERO) return 'error code out of range';
+    sd.error = this.errorCode + de;
+    const maxp = this.h.q.position.max;
+    for (let k = 0; k < 2; k++)
+      for (let dd = 0; dd < 3; dd++) {
+        const delta = d.sint(k ? m.dt[dd] : m.ds[dd]);
+        if (Number.isNaN(delta)) return 'position delta out of range';
+        const old = this.pos[s * 3 + dd];
+        const val = (k ? 2 * old - sd.qs[dd] : old) + delta;
+        if (val < 0 || val > maxp) return 'position off the grid';
+        (k ? sd.qt : sd.qs)[dd] = val;
+      }
+    const nw = d.uint(m.nWedges);
+    if (nw < 0 || nw > MAX_PER_SPLIT) return 'new wedge count out of range';
+    this.buildContext(s, W, nw);
+    const cands = this.cands;
+    for (let j = 0; j < nw; j++) {
+      let pos = P;
+      if (!d.bit(m.flags, 0)) {
+        pos = d.uniform(P + 1);
+        if (pos < 0) return 'new wedge position out of range';
+      }
+      sd.wedgePos.push(pos);
+      if (!stride) continue;
+      const sym = d.tree(m.attrRef);
+      if (sym === ESCAPE) return 'attribute reference escape is not used in version 1.0';
+      let refArr = null, refOff = 0;
+      if (sym) {
+        if (sym - 1 >= cands.length) return 'attribute reference out of range';
+        const w = cands[sym - 1];
+        if (w >= W && w - W >= j) return 'attribute reference names a wedge not decoded yet';
+        if (w < W) { refArr = this.wedgeAttr; refOff = w * stride; } else { refArr = sd.wedgeAttr; refOff = (w - W) * stride; }
+      }
+      const at = sd.wedgeAttr.length;
+      for (let k = 0; k < stride; k++) {
+        const res = d.sint(m.attr[k]);
+        if (Number.isNaN(res)) return 'attribute residual out of range';
+        const val = (refArr ? refArr[refOff + k] : 0) + res;
+        if (val < 0 || val > this.rowMax[k]) return 'attribute off the grid';
+        sd.wedgeAttr[at + k] = val;
+      }
+    }
+    const nt = d.uint(m.nTris);
+    if (nt < 0 || nt > MAX_PER_SPLIT) return 'new triangle count out of range';
+    const C = this.corners;
+    for (let i = 0; i < nt; i++) {
+      for (let k = 0; k < 3; k++) {
+        const w = this.ref(d, m.triRef[k], W + nw);
+        if (w < 0) return 'triangle wedge out of range';
+        sd.tris.push(w);
+      }
+      const pmat = C.length ? this.triMat[(C[0] / 3) | 0] : 0;
+      const ppart = C.length ? this.triPart[(C[0] / 3) | 0] : 0;
+      let mat = pmat, part = ppart;
+      if (!d.bit(m.flags, 1)) {
+        mat = d.uniform(this.M + 1);
+        if (mat < 0) return 'material out of range';
+        if (mat === this.M) mat = NONE;
+      }
+      if (!d.bit(m.flags, 2)) {
+        part = d.uniform(this.N);
+        if (part < 0) return 'part out of range';
+      }
+      sd.triMat.push(mat);
+      sd.triPart.push(part);
+    }
+    let n = d.uint(m.nMoves);
+    if (n < 0 || n > MAX_PER_SPLIT) return 'wedge move count out of range';
+    for (let i = 0; i < n; i++) {
+      const w = this.ref(d, m.moveRef, W);
+      if (w < 0) return 'moved wedge out of range';
+      sd.moves.push(w);
+    }
+    n = d.uint(m.nUpdates);
+    if (n < 0 || n > MAX_PER_SPLIT) return 'wedge update count out of range';
+    for (let u = 0; u < n; u++) {
+      const w = this.ref(d, m.updateRef, W);
+      if (w < 0) return 'updated wedge out of range';
+      sd.updWedge.push(w);
+      for (let k = 0; k < stride; k++) {
+        const res = d.sint(m.attr[k]);
+        if (Number.isNaN(res)) return 'attribute residual out of range';
+        const val = this.wedgeAttr[w * stride + k] + res;
+        if (val < 0 || val > this.rowMax[k]) return 'attribute off the grid';
+        sd.updAttr.push(val);
+      }
+    }
+    for (let i = 0; i < C.length; i++) {
+      if (!d.bit(m.moved, Math.min(i, 7))) continue;
+      const w = this.ref(d, m.cornerRef, W + nw);
+      if (w < 0) return 'moved corner wedge out of range';
+      sd.corners.push(C[i], w);
+    }
+    n = d.uint(m.nExtra);
+    if (n < 0 || n > MAX_PER_SPLIT) return 'extra corner count out of range';
+    const cornersAfter = 3 * (F + nt);
+    for (let i = 0; i < n; i++) {
+      const c = d.uniform(cornersAfter);
+      if (c < 0) return 'moved corner out of range';
+      const w = this.ref(d, m.cornerRef, W + nw);
+      if (w < 0) return 'moved corner wedge out of range';
+      sd.corners.push(c, w);
+    }
+    return '';
+  }
+
+  // Applies this.sd to the topology (proto's apply(), the same on both sides).
+  apply() {
+    const sd = this.sd, stride = this.stride;
+    const tpos = this.P;
+    const P1 = this.P + 1, W1 = this.W + sd.wedgePos.length, F1 = this.F + sd.triMat.length;
+    this.pos = grow(this.pos, P1 * 3);
+    this.wedgePos = grow(this.wedgePos, W1);
+    this.wedgeAttr = grow(this.wedgeAttr, W1 * stride);
+    this.cornerWedge = grow(this.cornerWedge, F1 * 3);
+    this.triMat = grow(this.triMat, F1);
+    this.triPart = grow(this.triPart, F1);
+    for (let d = 0; d < 3; d++) { this.pos[sd.s * 3 + d] = sd.qs[d]; this.pos[tpos * 3 + d] = sd.qt[d]; }
+    this.P = P1;
+    this.posCorners.push([]);
+    for (let j = 0; j < sd.wedgePos.length; j++) {
+      const w = this.W++;
+      this.wedgePos[w] = sd.wedgePos[j];
+      for (let k = 0; k < stride; k++) this.wedgeAttr[w * stride + k] = sd.wedgeAttr[j * stride + k];
+    }
+    for (const w of sd.moves) {
+      const from = this.wedgePos[w];
+      if (from === tpos) continue;
+      const list = this.posCorners[from], to = this.posCorners[tpos];
+      for (let i = 0; i < list.length;) {
+        const c = list[i];
+        if (this.cornerWedge[c] === w) {
+          to.push(c);
+          list[i] = list[list.length - 1];
+          list.pop();
+        } else i++;
+      }
+      this.wedgePos[w] = tpos;
+    }
+    for (let u = 0; u < sd.updWedge.length; u++)
+      for (let k = 0; k < stride; k++) this.wedgeAttr[sd.updWedge[u] * stride + k] = sd.updAttr[u * stride + k];
+    for (let i = 0; i < sd.triMat.length; i++) {
+      const t = this.F++;
+      for (let k = 0; k < 3; k++) {
+        const w = sd.tris[i * 3 + k];
+        this.cornerWedge[t * 3 + k] = w;
+        this.posCorners[this.wedgePos[w]].push(t * 3 + k);
+      }
+      this.triMat[t] = sd.triMat[i];
+      this.triPart[t] = sd.triPart[i];
+    }
+    for (let i = 0; i < sd.corners.length; i += 2) {
+      const c = sd.corners[i], w = sd.corners[i + 1];
+      const from = this.wedgePos[this.cornerWedge[c]], to = this.wedgePos[w];
+      if (from !== to) {
+        const list = this.posCorners[from];
+        const at = list.indexOf(c);
+        if (at >= 0) { list[at] = list[list.length - 1]; list.pop(); }
+        this.posCorners[to].push(c);
+      }
+      this.cornerWedge[c] = w;
+    }
+    this.errorCode = sd.error;
+  }
+}
+
+const errorValue = (code) => (code >= ERROR_CODE_ZERO ? 0 : Math.fround(2 ** (-code / 16)));
+
+// Decodes one batch into `rec`, advancing `topo`. Throws VeneerError; a failure inside the splits
+// leaves rec as it was and marks the topology failed (decode again from the base).
+function decodeBatch(bytes, topo, rec) {
+  if (topo.failed) throw corrupt(`an earlier batch failed (${topo.failed}); decode again from the base`);
+  if (bytes.length < 8 || bytes[0] !== 0x56 || bytes[1] !== 0x4e || bytes[2] !== 0x53 || bytes[3] !== 0x42)
+    throw corrupt('not a Veneer refinement batch (bad magic)');
+  const r = new Reader(bytes, 4);
+  const major = r.u8(), minor = r.u8();
+  r.u16();
+  if (major !== 1) throw new VeneerError(`batch format ${major}.${minor} (this client reads 1.x)`);
+  const first = r.u32('batch header'), count = r.u32('batch header'), positions = r.u32('batch header'),
+    wedges = r.u32('batch header'), triangles = r.u32('batch header'), payload = r.u32('batch header');
+  if (first !== rec.splits) throw corrupt(`batch starts at split ${first} but the mesh has ${rec.splits} splits applied`);
+  if (positions !== topo.P || wedges !== topo.W || triangles !== topo.F)
+    throw corrupt('batch header counts do not match the mesh it applies to');
+  if (payload !== r.end - r.p) throw corrupt(`batch is truncated or has trailing bytes (payload ${payload}, have ${r.end - r.p})`);
+  if (count + topo.P > 2 ** 26) throw corrupt('batch split count exceeds the decoder\'s limits');
+  if (count > 64 + payload * 64) throw corrupt('batch split count is implausible for its size');
+  const d = new RangeDecoder(bytes, r.p, r.end);
+  const m = new Models(topo.stride);
+  const q = topo.h.q, stride = topo.stride, rg = topo.h.rowGrids, rd = topo.h.rowDims;
+  const mark = rec.mark();
+  const fail = (msg) => {
+    rec.reset(mark);
+    topo.failed = msg;
+    return corrupt(msg);
+  };
+  for (let i = 0; i < count; i++) {
+    const err = topo.decodeSplit(d, m);
+    if (err) throw fail(`batch split ${first + i}: ${err}`);
+    if (d.overrun > 4) throw fail(`batch payload ends inside split ${first + i}`);
+    const sd = topo.sd;
+    if (topo.F + sd.triMat.length > 2 ** 27) throw fail('batch exceeds the triangle limit');
+    // append the split to the record (dequantized)
+    const k = rec.splits;
+    rec.sVertex = grow(rec.sVertex, k + 1);
+    rec.sPos = grow(rec.sPos, (k + 1) * 6);
+    rec.sError = grow(rec.sError, k + 1);
+    rec.sOff = grow(rec.sOff, (k + 1) * 10);
+    rec.sVertex[k] = sd.s;
+    for (let dd = 0; dd < 3; dd++) {
+      rec.sPos[k * 6 + dd] = q.position.dequantize(sd.qs[dd], dd);
+      rec.sPos[k * 6 + 3 + dd] = q.position.dequantize(sd.qt[dd], dd);
+    }
+    rec.sError[k] = errorValue(sd.error);
+    const o = k * 10;
+    const nw = sd.wedgePos.length;
+    rec.sOff[o] = rec.nw;
+    rec.nwPos = grow(rec.nwPos, rec.nw + nw);
+    rec.nwAttr = grow(rec.nwAttr, (rec.nw + nw) * stride);
+    for (let j = 0; j < nw; j++, rec.nw++) {
+      rec.nwPos[rec.nw] = sd.wedgePos[j];
+      for (let c = 0; c < stride; c++) rec.nwAttr[rec.nw * stride + c] = rg[c].dequantize(sd.wedgeAttr[j * stride + c], rd[c]);
+    }
+    rec.sOff[o + 1] = rec.nw;
+    const nt = sd.triMat.length;
+    rec.sOff[o + 2] = rec.nt;
+    rec.ntWedge = grow(rec.ntWedge, (rec.nt + nt) * 3);
+    rec.ntMat = grow(rec.ntMat, rec.nt + nt);
+    rec.ntPart = grow(rec.ntPart, rec.nt + nt);
+    for (let j = 0; j < nt; j++, rec.nt++) {
+      for (let c = 0; c < 3; c++) rec.ntWedge[rec.nt * 3 + c] = sd.tris[j * 3 + c];
+      rec.ntMat[rec.nt] = sd.triMat[j];
+      rec.ntPart[rec.nt] = sd.triPart[j];
+    }
+    rec.sOff[o + 3] = rec.nt;
+    const nc = sd.corners.length / 2;
+    rec.sOff[o + 4] = rec.mc;
+    rec.mcCorner = grow(rec.mcCorner, rec.mc + nc);
+    rec.mcWedge = grow(rec.mcWedge, rec.mc + nc);
+    for (let j = 0; j < nc; j++, rec.mc++) {
+      rec.mcCorner[rec.mc] = sd.corners[j * 2];
+      rec.mcWedge[rec.mc] = sd.corners[j * 2 + 1];
+    }
+    rec.sOff[o + 5] = rec.mc;
+    const nu = sd.updWedge.length;
+    rec.sOff[o + 6] = rec.up;
+    rec.upWedge = grow(rec.upWedge, rec.up + nu);
+    rec.upAttr = grow(rec.upAttr, (rec.up + nu) * stride);
+    for (let j = 0; j < nu; j++, rec.up++) {
+      rec.upWedge[rec.up] = sd.updWedge[j];
+      for (let c = 0; c < stride; c++) rec.upAttr[rec.up * stride + c] = rg[c].dequantize(sd.updAttr[j * stride + c], rd[c]);
+    }
+    rec.sOff[o + 7] = rec.up;
+    const nm = sd.moves.length;
+    rec.sOff[o + 8] = rec.mv;
+    rec.mvWedge = grow(rec.mvWedge, rec.mv + nm);
+    for (let j = 0; j < nm; j++) rec.mvWedge[rec.mv++] = sd.moves[j];
+    rec.sOff[o + 9] = rec.mv;
+    rec.splits++;
+    topo.apply();
+  }
+  if (d.overrun > 4) throw fail('batch payload is truncated');
+  return count;
+}
+
+// ---------------------------------------------------------------- manifest
+
+const SAFE_URL = /^(base|batches\/[0-9]+|textures\/[A-Za-z0-9._-]+)$/;
+function validateManifest(m) {
+  const bad = (what) => { throw corrupt(`manifest: ${what}`); };
+  const isUint = (v) => Number.isInteger(v) && v >= 0;
+  if (!m || typeof m !== 'object') bad('not an object');
+  if (!m.format || m.format.major !== 1) bad(`format ${m.format && m.format.major} (this client reads 1.x)`);
+  if (typeof m.id !== 'string') bad('id');
+  if (!Number.isFinite(m.diagonal)) bad('diagonal');
+  const b = m.base;
+  if (!b || !SAFE_URL.test(b.url) || b.url.includes('..') || !isUint(b.bytes) || !isUint(b.faces) || !isUint(b.wedges)) bad('base');
+  if (!Array.isArray(m.batches)) bad('batches');
+  let next = 0;
+  m.batches.forEach((x, k) => {
+    if (!x || !SAFE_URL.test(x.url) || !isUint(x.first_split) || !isUint(x.splits) || !isUint(x.faces) || !isUint(x.bytes) ||
+      !Number.isFinite(x.error)) bad(`batch ${k}`);
+    if (x.first_split !== next) bad(`batch ${k} does not follow the previous one`);
+    next += x.splits;
+  });
+  if (!m.full || !isUint(m.full.faces) || !isUint(m.full.wedges) || !isUint(m.full.positions)) bad('full');
+  if (m.full.splits !== undefined && m.full.splits !== next) bad('full.splits is not the sum of the batches');
+  if (!Array.isArray(m.levels)) bad('levels');
+  const g = m.gltf;
+  if (!g || !Array.isArray(g.materials) || !Array.isArray(g.textures) || !Array.isArray(g.images)) bad('gltf');
+  for (const im of g.images) if (!im || !SAFE_URL.test(im.uri) || typeof im.mimeType !== 'string') bad('image entry');
+  return next;
+}
+
+// ---------------------------------------------------------------- materials
+
+const WEBGL_FILTERS = { 9728: THREE.NearestFilter, 9729: THREE.LinearFilter, 9984: THREE.NearestMipmapNearestFilter,
+  9985: THREE.LinearMipmapNearestFilter, 9986: THREE.NearestMipmapLinearFilter, 9987: THREE.LinearMipmapLinearFilter };
+const WEBGL_WRAPPINGS = { 33071: THREE.ClampToEdgeWrapping, 33648: THREE.MirroredRepeatWrapping, 10497: THREE.RepeatWrapping };
+
+// MeshStandardMaterials from the manifest's glTF materials, with GLTFLoader's conventions (so the
+// progressive model and the original GLB look alike). Textures load in the background;
+// `ready` resolves when every one has decoded.
+function buildMaterials(manifest, baseUrl, hasColors, hasNormals) {
+  const g = manifest.gltf;
+  const imageCache = new Map();
+  const loadImage = (index) => {
+    if (!imageCache.has(index)) {
+      const im = g.images[index];
+      if (!im) return Promise.reject(corrupt(`manifest texture names image ${index}, which does not exist`));
+      const url = new URL(im.uri, baseUrl).href;
+      const p = typeof createImageBitmap !== 'undefined'
+        ? new THREE.ImageBitmapLoader().setOptions({ imageOrientation: 'none', premultiplyAlpha: 'none' }).loadAsync(url)
+        : new THREE.ImageLoader().loadAsync(url);
+      imageCache.set(index, p);
+    }
+    return imageCache.get(index);
+  };
+  const pending = [];
+  const assign = (material, slot, info, colorSpace) => {
+    if (!info || info.index === undefined) return;
+    const tdef = g.textures[info.index];
+    if (!tdef) throw corrupt(`manifest material names texture ${info.index}, which does not exist`);
+    const sampler = (g.samplers || [])[tdef.sampler] || {};
+    pending.push(loadImage(tdef.source).then((image) => {
+      const tex = new THREE.Texture(image);
+      tex.flipY = false;
+      tex.magFilter = WEBGL_FILTERS[sampler.magFilter] || THREE.LinearFilter;
+      tex.minFilter = WEBGL_FILTERS[sampler.minFilter] || THREE.LinearMipmapLinearFilter;
+      tex.wrapS = WEBGL_WRAPPINGS[sampler.wrapS] || THREE.RepeatWrapping;
+      tex.wrapT = WEBGL_WRAPPINGS[sampler.wrapT] || THREE.RepeatWrapping;
+      tex.generateMipmaps = tex.minFilter !== THREE.NearestFilter && tex.minFilter !== THREE.LinearFilter;
+      if (info.texCoord > 0) tex.channel = info.texCoord;
+      const tt = info.extensions && info.extensions.KHR_texture_transform;
+      if (tt) {
+        if (tt.texCoord !== undefined) tex.channel = tt.texCoord;
+        if (tt.offset) tex.offset.fromArray(tt.offset);
+        if (tt.rotation !== undefined) tex.rotation = tt.rotation;
+        if (tt.scale) tex.repeat.fromArray(tt.scale);
+      }
+      if (colorSpace) tex.colorSpace = colorSpace;
+      tex.needsUpdate = true;
+      material[slot] = tex;
+      material.needsUpdate = true;
+    }));
+  };
+  const materials = g.materials.map((def) => {
+    const pbr = def.pbrMetallicRoughness || {};
+    const mat = new THREE.MeshStandardMaterial();
+    mat.name = def.name || '';
+    if (Array.isArray(pbr.baseColorFactor)) {
+      mat.color.setRGB(pbr.baseColorFactor[0], pbr.baseColorFactor[1], pbr.baseColorFactor[2], THREE.LinearSRGBColorSpace);
+      mat.opacity = pbr.baseColorFactor[3];
+    }
+    mat.metalness = pbr.metallicFactor !== undefined ? pbr.metallicFactor : 1;
+    mat.roughness = pbr.roughnessFactor !== undefined ? pbr.roughnessFactor : 1;
+    assign(mat, 'map', pbr.baseColorTexture, THREE.SRGBColorSpace);
+    assign(mat, 'metalnessMap', pbr.metallicRoughnessTexture);
+    assign(mat, 'roughnessMap', pbr.metallicRoughnessTexture);
+    if (def.doubleSided === true) mat.side = THREE.DoubleSide;
+    const alphaMode = def.alphaMode || 'OPAQUE';
+    if (alphaMode === 'BLEND') {
+      mat.transparent = true;
+      mat.depthWrite = false;
+    } else if (alphaMode === 'MASK') {
+      mat.alphaTest = def.alphaCutoff !== undefined ? def.alphaCutoff : 0.5;
+    }
+    if (def.normalTexture) {
+      assign(mat, 'normalMap', def.normalTexture);
+      const s = def.normalTexture.scale !== undefined ? def.normalTexture.scale : 1;
+      mat.normalScale.set(s, -s); // no tangents: three's derivative tangents want y flipped (as GLTFLoader)
+    }
+    if (def.occlusionTexture) {
+      assign(mat, 'aoMap', def.occlusionTexture);
+      if (def.occlusionTexture.strength !== undefined) mat.aoMapIntensity = def.occlusionTexture.strength;
+    }
+    if (Array.isArray(def.emissiveFactor))
+      mat.emissive.setRGB(def.emissiveFactor[0], def.emissiveFactor[1], def.emissiveFactor[2], THREE.LinearSRGBColorSpace);
+    assign(mat, 'emissiveMap', def.emissiveTexture, THREE.SRGBColorSpace);
+    if (hasColors) mat.vertexColors = true;
+    if (!hasNormals) mat.flatShading = true;
+    return mat;
+  });
+  // triangles without a material: glTF's default material
+  const fallback = new THREE.MeshStandardMaterial({ color: 0xffffff, metalness: 1, roughness: 1 });
+  if (hasColors) fallback.vertexColors = true;
+  if (!hasNormals) fallback.flatShading = true;
+  materials.push(fallback);
+  return { materials, ready: Promise.all(pending) };
+}
+
+// ---------------------------------------------------------------- the model
+
+export class VeneerModel extends EventTarget {
+  // url: the model URL (/v1/models/<id>), absolute or relative to the page.
+  // options: fetch (a fetch function), dracoPath (folder of draco3d's decoder files),
+  //   workerUrl, errorPixels (screen-space budget of update(), default 1), autoCoarsen (false),
+  //   prefetch (batches fetched ahead, default 2)
+  constructor(url, options = {}) {
+    super();
+    this.url = new URL(url, globalThis.location ? globalThis.location.href : undefined).href.replace(/\/+$/, '');
+    this.baseUrl = this.url + '/';
+    this.options = { errorPixels: 1, autoCoarsen: false, prefetch: 2, ...options };
+    this.fetch = options.fetch || globalThis.fetch.bind(globalThis);
+    this.dracoPath = options.dracoPath || new URL('./node_modules/draco3d/', import.meta.url).href;
+    this.workerUrl = options.workerUrl || new URL('./draco-worker.js', import.meta.url).href;
+    this.bytes = 0; // bytes of geometry fetched (manifest, base, batches)
+    this.textureBytes = 0;
+    this.timing = { start: 0, manifest: 0, base: 0, textures: 0, full: 0 };
+    this.manifest = null;
+    this.object = null;
+    this.batchesDecoded = 0;
+    this._fetches = new Map();
+    this._decodeChain = Promise.resolve();
+    this._error = null;
+  }
+
+  async _get(url, what) {
+    const res = await this.fetch(url);
+    if (!res.ok) throw new VeneerError(`${what}: HTTP ${res.status} from ${url}`);
+    return res;
+  }
+
+  // Fetches the manifest and the base, decodes the base and builds the mesh.
+  async load() {
+    this.timing.start = performance.now();
+    const res = await this._get(this.url, 'manifest');
+    const text = await res.text();
+    this.bytes += text.length;
+    let manifest;
+    try { manifest = JSON.parse(text); } catch (e) { throw corrupt(`manifest is not JSON: ${e.message}`); }
+    if (res.status === 202 || manifest.state) throw new VeneerError(`model is ${manifest.state || 'not ready'}`);
+    this.totalSplits = validateManifest(manifest);
+    this.manifest = manifest;
+    this.timing.manifest = performance.now() - this.timing.start;
+    const baseRes = await this._get(new URL(manifest.base.url, this.baseUrl).href, 'base');
+    const bytes = new Uint8Array(await baseRes.arrayBuffer());
+    this.bytes += bytes.length;
+    const h = parseBaseHeader(bytes);
+    const dm = await this._dracoDecode(h.draco);
+    const base = finishBase(bytes, h, dm);
+    this.header = h;
+    this.topo = new Topology(h, base);
+    this.rec = new Record(h.stride);
+    this._buildRender(h, base);
+    const { materials, ready } = buildMaterials(manifest, this.baseUrl, !!h.colors, !!h.normals);
+    this.materials = materials;
+    this.mesh.material = materials;
+    this.texturesReady = ready.then(() => { this.timing.textures = performance.now() - this.timing.start; });
+    this.texturesReady.catch(() => {});
+    this.timing.base = performance.now() - this.timing.start;
+    this._emit('base');
+    this._emit('progress');
+    return this;
+  }
+
+  _dracoDecode(draco) {
+    return new Promise((resolve, reject) => {
+      const worker = new Worker(this.workerUrl);
+      worker.onmessage = (e) => {
+        worker.terminate();
+        if (e.data.error) reject(corrupt(`base mesh Draco block does not decode: ${e.data.error}`));
+        else resolve(e.data);
+      };
+      worker.onerror = (e) => {
+        worker.terminate();
+        reject(new VeneerError(`Draco worker failed: ${e.message || e}`));
+      };
+      worker.postMessage({ id: 0, draco: this.dracoPath, bytes: draco.buffer }, [draco.buffer]);
+    });
+  }
+
+  // ---- render state (core::RenderMesh) ----
+
+  _buildRender(h, base) {
+    this._dirtyReset();
+    const full = this.manifest.full;
+    this.P0 = h.P; this.W0 = h.W; this.F0 = h.F;
+    this.P = h.P; this.W = h.W; this.F = h.F;
+    this.applied = 0;
+    this.stride = h.stride;
+    this.uvSets = h.uvSets;
+    this.hasNormals = !!h.normals;
+    this.hasColors = !!h.colors;
+    const Pc = Math.max(full.positions, h.P), Wc = Math.max(full.wedges, h.W), Fc = Math.max(full.faces, h.F);
+    this._allocVertices(Wc);
+    this.index = new Uint32Array(Fc * 3);
+    this.triMat = new Uint32Array(Fc);
+    this.triSlot = new Uint32Array(Fc);
+    this.posValues = new Float32Array(Pc * 3);
+    this.firstWedge = new Uint32Array(Pc).fill(NONE);
+    this.nextWedge = new Uint32Array(Wc).fill(NONE);
+    this.wedgePosition = new Uint32Array(Wc);
+    const n = this.totalSplits;
+    this.undoPos = new Float32Array(n * 3);
+    this.undoCB = new Uint32Array(n + 1);
+    this.undoUB = new Uint32Array(n + 1);
+    this.undoCorners = new Uint32Array(64);
+    this.undoAttr = new Float32Array(64);
+    this.nUndoC = 0;
+    this.nUndoA = 0;
+    this.posValues.set(base.positions);
+    for (let w = 0; w < h.W; w++) {
+      const p = base.wedgePos[w];
+      this.pos[w * 3] = base.positions[p * 3];
+      this.pos[w * 3 + 1] = base.positions[p * 3 + 1];
+      this.pos[w * 3 + 2] = base.positions[p * 3 + 2];
+      this._writeRow(w, base.rows, w * h.stride);
+    }
+    for (let w = h.W; w-- > 0;) this._link(w, base.wedgePos[w]);
+    this.index.set(base.indices);
+    this.triMat.set(base.triMat);
+    // material regions of the GPU index
+    const M = this.manifest.gltf.materials.length;
+    this.regions = M + 1;
+    const counts = new Array(this.regions).fill(0);
+    for (let t = 0; t < h.F; t++) counts[this._region(base.triMat[t])]++;
+    const used = counts.filter((c) => c > 0).length;
+    this.regionCap = counts.map((c) => (used <= 1 && c > 0 ? Fc
+      : Math.min(Fc, Math.ceil((Fc * c) / h.F * 1.5) + 256)));
+    this.matCount = new Array(this.regions).fill(0);
+    this._layoutIndex(null);
+    for (let t = 0; t < h.F; t++) this._placeTriangle(t);
+
+    const geometry = new THREE.BufferGeometry();
+    this.geometry = geometry;
+    this._setAttributes();
+    geometry.setIndex(this.gpuIndexAttr);
+    this._updateGroups();
+    // bounds from the base, grown by its error (the preallocated tail is zeros)
+    const box = new THREE.Box3();
+    const v = new THREE.Vector3();
+    for (let p = 0; p < h.P; p++) box.expandByPoint(v.fromArray(base.positions, p * 3));
+    const slack = (this.manifest.base.error || 0) * this.manifest.diagonal;
+    box.expandByScalar(slack);
+    geometry.boundingBox = box;
+    geometry.boundingSphere = box.getBoundingSphere(new THREE.Sphere());
+    this.mesh = new THREE.Mesh(geometry, []);
+    this.mesh.name = 'veneer:' + this.manifest.id;
+    this.object = this.mesh;
+  }
+
+  _allocVertices(Wc) {
+    const old = this.pos ? { pos: this.pos, uv: this.uv, normal: this.normal, color: this.color } : null;
+    this.Wcap = Wc;
+    this.pos = new Float32Array(Wc * 3);
+    this.uv = [];
+    for (let s = 0; s < this.uvSets; s++) this.uv.push(new Float32Array(Wc * 2));
+    this.normal = this.hasNormals ? new Float32Array(Wc * 3) : null;
+    this.color = this.hasColors ? new Float32Array(Wc * 4) : null;
+    if (old) {
+      this.pos.set(old.pos.subarray(0, Math.min(old.pos.length, this.pos.length)));
+      this.uv.forEach((a, s) => a.set(old.uv[s]));
+      if (this.normal) this.normal.set(old.normal);
+      if (this.color) this.color.set(old.color);
+    }
+  }
+
+  _setAttributes() {
+    const g = this.geometry;
+    this.posAttr = new THREE.BufferAttribute(this.pos, 3).setUsage(THREE.DynamicDrawUsage);
+    g.setAttribute('position', this.posAttr);
+    this.rowAttrs = [];
+    this.uv.forEach((a, s) => {
+      const at = new THREE.BufferAttribute(a, 2).setUsage(THREE.DynamicDrawUsage);
+      if (s < 4) g.setAttribute(s === 0 ? 'uv' : 'uv' + s, at);
+      this.rowAttrs.push(at);
+    });
+    if (this.normal) {
+      const at = new THREE.BufferAttribute(this.normal, 3).setUsage(THREE.DynamicDrawUsage);
+      g.setAttribute('normal', at);
+      this.rowAttrs.push(at);
+    }
+    if (this.color) {
+      const at = new THREE.BufferAttribute(this.color, 4).setUsage(THREE.DynamicDrawUsage);
+      g.setAttribute('color', at);
+      this.rowAttrs.push(at);
+    }
+  }
+
+  _region(mat) { return mat === NONE || mat >= this.regions - 1 ? this.regions - 1 : mat; }
+
+  // (Re)lays out the GPU index: regions back to back with their capacities.
+  _layoutIndex(old) {
+    this.regionStart = [];
+    let at = 0;
+    for (let m = 0; m < this.regions; m++) { this.regionStart.push(at); at += this.regionCap[m]; }
+    const gpu = new Uint32Array(at * 3);
+    if (old) for (let m = 0; m < this.regions; m++)
+      gpu.set(old.gpu.subarray(old.start[m] * 3, (old.start[m] + this.matCount[m]) * 3), this.regionStart[m] * 3);
+    this.gpuIndex = gpu;
+    this.gpuIndexAttr = new THREE.BufferAttribute(gpu, 1).setUsage(THREE.DynamicDrawUsage);
+    if (this.geometry) {
+      this.geometry.setIndex(this.gpuIndexAttr);
+      this._updateGroups();
+    }
+  }
+
+  _placeTriangle(t) {
+    const m = this._region(this.triMat[t]);
+    if (this.matCount[m] >= this.regionCap[m]) {
+      const old = { gpu: this.gpuIndex, start: this.regionStart };
+      this.regionCap[m] = Math.max(this.regionCap[m] * 2, 256);
+      this._layoutIndex(old);
+    }
+    const slot = this.matCount[m]++;
+    this.triSlot[t] = slot;
+    const g = (this.regionStart[m] + slot) * 3;
+    this.gpuIndex[g] = this.index[t * 3];
+    this.gpuIndex[g + 1] = this.index[t * 3 + 1];
+    this.gpuIndex[g + 2] = this.index[t * 3 + 2];
+    this._dirty(this.dIdx, g);
+  }
+
+  _updateGroups() {
+    const g = this.geometry;
+    g.clearGroups();
+    let end = 0;
+    for (let m = 0; m < this.regions; m++) {
+      g.addGroup(this.regionStart[m] * 3, this.matCount[m] * 3, m);
+      if (this.matCount[m]) end = (this.regionStart[m] + this.matCount[m]) * 3;
+    }
+    g.setDrawRange(0, end);
+  }
+
+  _writeRow(w, src, off) {
+    let k = off;
+    for (let s = 0; s < this.uvSets; s++, k += 2) {
+      this.uv[s][w * 2] = src[k];
+      this.uv[s][w * 2 + 1] = src[k + 1];
+    }
+    if (this.normal) {
+      this.normal[w * 3] = src[k]; this.normal[w * 3 + 1] = src[k + 1]; this.normal[w * 3 + 2] = src[k + 2];
+      k += 3;
+    }
+    if (this.color) {
+      this.color[w * 4] = src[k]; this.color[w * 4 + 1] = src[k + 1]; this.color[w * 4 + 2] = src[k + 2]; this.color[w * 4 + 3] = src[k + 3];
+    }
+  }
+  _readRow(w, dst, off) {
+    let k = off;
+    for (let s = 0; s < this.uvSets; s++, k += 2) {
+      dst[k] = this.uv[s][w * 2];
+      dst[k + 1] = this.uv[s][w * 2 + 1];
+    }
+    if (this.normal) {
+      dst[k] = this.normal[w * 3]; dst[k + 1] = this.normal[w * 3 + 1]; dst[k + 2] = this.normal[w * 3 + 2];
+      k += 3;
+    }
+    if (this.color) {
+      dst[k] = this.color[w * 4]; dst[k + 1] = this.color[w * 4 + 1]; dst[k + 2] = this.color[w * 4 + 2]; dst[k + 3] = this.color[w * 4 + 3];
+    }
+  }
+
+  _link(w, p) {
+    this.nextWedge[w] = this.firstWedge[p];
+    this.firstWedge[p] = w;
+    this.wedgePosition[w] = p;
+  }
+  _unlink(w) {
+    const p = this.wedgePosition[w];
+    if (this.firstWedge[p] === w) { this.firstWedge[p] = this.nextWedge[w]; return; }
+    let at = this.firstWedge[p];
+    while (this.nextWedge[at] !== w) at = this.nextWedge[at];
+    this.nextWedge[at] = this.nextWedge[w];
+  }
+  _setXyz(w, x, y, z) {
+    this.pos[w * 3] = x; this.pos[w * 3 + 1] = y; this.pos[w * 3 + 2] = z;
+    this._dirty(this.dPos, w);
+  }
+  _movePosition(p, x, y, z) {
+    this.posValues[p * 3] = x; this.posValues[p * 3 + 1] = y; this.posValues[p * 3 + 2] = z;
+    for (let w = this.firstWedge[p]; w !== NONE; w = this.nextWedge[w]) this._setXyz(w, x, y, z);
+  }
+  _setCorner(c, w) {
+    this.index[c] = w;
+    const t = (c / 3) | 0;
+    const g = (this.regionStart[this._region(this.triMat[t])] + this.triSlot[t]) * 3 + (c - t * 3);
+    this.gpuIndex[g] = w;
+    this._dirty(this.dIdx, g);
+  }
+
+  // dirty blocks of 64 elements per buffer, turned into addUpdateRange calls by _flush()
+  _dirtyReset() {
+    const mk = () => ({ mark: new Uint8Array(0), list: [] });
+    this.dPos = mk();
+    this.dRow = mk();
+    this.dIdx = mk();
+  }
+  _dirty(d, i) {
+    const b = i >> BLOCK;
+    if (b >= d.mark.length) d.mark = grow(d.mark, b + 1);
+    if (!d.mark[b]) { d.mark[b] = 1; d.list.push(b); }
+  }
+  _flush() {
+    const ranges = (d, itemSize, attrs) => {
+      if (!d.list.length) return;
+      d.list.sort((a, b) => a - b);
+      let i = 0;
+      while (i < d.list.length) {
+        let j = i;
+        while (j + 1 < d.list.length && d.list[j + 1] === d.list[j] + 1) j++;
+        const start = (d.list[i] << BLOCK) * itemSize, count = ((d.list[j] - d.list[i] + 1) << BLOCK) * itemSize;
+        for (const a of attrs) {
+          const s = (start / itemSize) * a.itemSize, c = Math.min((count / itemSize) * a.itemSize, a.array.length - s);
+          if (c > 0) a.addUpdateRange(s, c);
+        }
+        i = j + 1;
+      }
+      for (const b of d.list) d.mark[b] = 0;
+      d.list.length = 0;
+      for (const a of attrs) a.needsUpdate = true;
+    };
+    ranges(this.dPos, 1, [this.posAttr]);
+    ranges(this.dRow, 1, this.rowAttrs);
+    ranges(this.dIdx, 1, [this.gpuIndexAttr]);
+    this._updateGroups();
+  }
+
+  // Capacity for the level after `k` splits (when the manifest undercounted).
+  _ensureCapacity(k) {
+    const W = this.W0 + this.rec.wedgesBefore(k), F = this.F0 + this.rec.trisBefore(k), P = this.P0 + k;
+    if (W > this.Wcap) {
+      const Wc = Math.max(W, this.Wcap * 2);
+      this._allocVertices(Wc);
+      this.nextWedge = grow(this.nextWedge, Wc);
+      this.wedgePosition = grow(this.wedgePosition, Wc);
+      this._setAttributes();
+    }
+    if (F * 3 > this.index.length) {
+      const Fc = Math.max(F, this.index.length / 1.5);
+      this.index = grow(this.index, Fc * 3);
+      this.triMat = grow(this.triMat, Fc);
+      this.triSlot = grow(this.triSlot, Fc);
+    }
+    if (P * 3 > this.posValues.length) {
+      const n = this.posValues.length / 3;
+      this.posValues = grow(this.posValues, Math.max(P, n * 2) * 3);
+      const fw = new Uint32Array(this.posValues.length / 3).fill(NONE);
+      fw.set(this.firstWedge);
+      this.firstWedge = fw;
+    }
+  }
+
+  // Applies decoded split k = this.applied (core::refine for one split).
+  _applySplit() {
+    const R = this.rec, k = this.applied, o = k * 10, off = R.sOff, stride = this.stride;
+    const wb = off[o], we = off[o + 1], tb = off[o + 2], te = off[o + 3], cb = off[o + 4], ce = off[o + 5];
+    const ub = off[o + 6], ue = off[o + 7], mb = off[o + 8], me = off[o + 9];
+    const s = R.sVertex[k];
+    // the checks of split_is_valid
+    const Pa = this.P + 1, Wa = this.W + (we - wb), Fa = this.F + (te - tb);
+    let ok = s < this.P;
+    for (let i = wb; ok && i < we; i++) ok = R.nwPos[i] < Pa;
+    for (let i = tb * 3; ok && i < te * 3; i++) ok = R.ntWedge[i] < Wa;
+    for (let i = cb; ok && i < ce; i++) ok = R.mcCorner[i] < Fa * 3 && R.mcWedge[i] < Wa;
+    for (let i = ub; ok && i < ue; i++) ok = R.upWedge[i] < this.W;
+    for (let i = mb; ok && i < me; i++) ok = R.mvWedge[i] < this.W;
+    if (!ok) throw corrupt(`split ${k} names an index out of range`);
+    const sp = R.sPos, po = k * 6;
+    this.undoPos[k * 3] = this.posValues[s * 3];
+    this.undoPos[k * 3 + 1] = this.posValues[s * 3 + 1];
+    this.undoPos[k * 3 + 2] = this.posValues[s * 3 + 2];
+    this.undoCB[k] = this.nUndoC;
+    this.undoUB[k] = this.nUndoA;
+    this._movePosition(s, sp[po], sp[po + 1], sp[po + 2]);
+    const t = this.P++;
+    const tx = sp[po + 3], ty = sp[po + 4], tz = sp[po + 5];
+    this.posValues[t * 3] = tx; this.posValues[t * 3 + 1] = ty; this.posValues[t * 3 + 2] = tz;
+    this.firstWedge[t] = NONE;
+    for (let i = wb; i < we; i++) {
+      const w = this.W++, p = R.nwPos[i];
+      this.nextWedge[w] = NONE;
+      this._link(w, p);
+      this._setXyz(w, this.posValues[p * 3], this.posValues[p * 3 + 1], this.posValues[p * 3 + 2]);
+      if (stride) { this._writeRow(w, R.nwAttr, i * stride); this._dirty(this.dRow, w); }
+    }
+    for (let i = mb; i < me; i++) {
+      const w = R.mvWedge[i];
+      this._unlink(w);
+      this._link(w, t);
+      this._setXyz(w, tx, ty, tz);
+    }
+    if (ue > ub) {
+      this.undoAttr = grow(this.undoAttr, this.nUndoA + (ue - ub) * stride);
+      for (let i = ub; i < ue; i++) {
+        const w = R.upWedge[i];
+        this._readRow(w, this.undoAttr, this.nUndoA);
+        this.nUndoA += stride;
+        this._writeRow(w, R.upAttr, i * stride);
+        this._dirty(this.dRow, w);
+      }
+    }
+    for (let i = tb; i < te; i++) {
+      const f = this.F++;
+      this.index[f * 3] = R.ntWedge[i * 3];
+      this.index[f * 3 + 1] = R.ntWedge[i * 3 + 1];
+      this.index[f * 3 + 2] = R.ntWedge[i * 3 + 2];
+      this.triMat[f] = R.ntMat[i];
+      this._placeTriangle(f);
+    }
+    if (ce > cb) {
+      this.undoCorners = grow(this.undoCorners, this.nUndoC + (ce - cb));
+      for (let i = cb; i < ce; i++) {
+        const c = R.mcCorner[i];
+        this.undoCorners[this.nUndoC++] = this.index[c];
+        this._setCorner(c, R.mcWedge[i]);
+      }
+    }
+    this.applied++;
+  }
+
+  // Undoes the last applied split (core::coarsen for one split).
+  _undoSplit() {
+    const R = this.rec, k = --this.applied, o = k * 10, off = R.sOff, stride = this.stride;
+    const wb = off[o], we = off[o + 1], tb = off[o + 2], te = off[o + 3], cb = off[o + 4], ce = off[o + 5];
+    const ub = off[o + 6], ue = off[o + 7], mb = off[o + 8], me = off[o + 9];
+    const s = R.sVertex[k], cBegin = this.undoCB[k], uBegin = this.undoUB[k];
+    for (let i = ce; i-- > cb;) this._setCorner(R.mcCorner[i], this.undoCorners[cBegin + (i - cb)]);
+    this.nUndoC = cBegin;
+    for (let i = te; i-- > tb;) {
+      const f = --this.F;
+      this.matCount[this._region(this.triMat[f])]--;
+    }
+    for (let i = ue; i-- > ub;) {
+      const w = R.upWedge[i];
+      this._writeRow(w, this.undoAttr, uBegin + (i - ub) * stride);
+      this._dirty(this.dRow, w);
+    }
+    this.nUndoA = uBegin;
+    for (let i = me; i-- > mb;) {
+      const w = R.mvWedge[i];
+      this._unlink(w);
+      this._link(w, s);
+      this._setXyz(w, this.posValues[s * 3], this.posValues[s * 3 + 1], this.posValues[s * 3 + 2]);
+    }
+    for (let w = this.W; w-- > this.W - (we - wb);) this._unlink(w);
+    this.W -= we - wb;
+    this.P--;
+    this._movePosition(s, this.undoPos[k * 3], this.undoPos[k * 3 + 1], this.undoPos[k * 3 + 2]);
+  }
+
+  // ---- public API ----
+
+  get splits() { return this.applied; }
+  get decodedSplits() { return this.rec ? this.rec.splits : 0; }
+  get faces() { return this.F; }
+  get wedges() { return this.W; }
+
+  // Shows base + the first k splits (k <= decodedSplits), refining or coarsening in place.
+  setSplits(k) {
+    if (!this.rec) throw new VeneerError('load() first');
+    k = Math.max(0, Math.min(k, this.rec.splits));
+    if (k > this.applied) {
+      this._ensureCapacity(k);
+      while (this.applied < k) this._applySplit();
+    } else {
+      while (this.applied > k) this._undoSplit();
+    }
+    this._flush();
+    if (this.applied === this.totalSplits && !this.timing.full) this.timing.full = performance.now() - this.timing.start;
+    this._emit('progress');
+    return this.applied;
+  }
+
+  // Fetches (in order, `prefetch` ahead) and decodes batches up to `count` batches in all.
+  fetchBatches(count) {
+    count = Math.min(count, this.manifest.batches.length);
+    const want = (k) => {
+      if (!this._fetches.has(k)) {
+        const b = this.manifest.batches[k];
+        this._fetches.set(k, this._get(new URL(b.url, this.baseUrl).href, `batch ${k}`)
+          .then((r) => r.arrayBuffer()).then((a) => new Uint8Array(a)));
+      }
+      return this._fetches.get(k);
+    };
+    let chain = this._decodeChain;
+    for (let k = 0; k < count; k++) {
+      chain = chain.then(async () => {
+        if (k < this.batchesDecoded) return;
+        for (let j = k; j < Math.min(count, k + 1 + this.options.prefetch); j++) want(j);
+        const bytes = await want(k);
+        if (k < this.batchesDecoded) return;
+        const b = this.manifest.batches[k];
+        if (bytes.length !== b.bytes) throw corrupt(`batch ${k} has ${bytes.length} bytes, the manifest says ${b.bytes}`);
+        this.bytes += bytes.length;
+        const n = decodeBatch(bytes, this.topo, this.rec);
+        if (n !== b.splits) {
+          this.topo.failed = `batch ${k} has ${n} splits, the manifest says ${b.splits}`;
+          throw corrupt(this.topo.failed);
+        }
+        this._fetches.delete(k);
+        this.batchesDecoded = k + 1;
+        this._emit('batch', { batch: k });
+      });
+    }
+    this._decodeChain = chain.catch((e) => { this._error = e; this._emit('error', { error: e }); });
+    return chain;
+  }
+
+  // Decodes from bytes already at hand (tests, benches, a stream of concatenated batches).
+  decodeBatchBytes(bytes) {
+    const n = decodeBatch(bytes, this.topo, this.rec);
+    this.batchesDecoded++;
+    this.bytes += bytes.length;
+    return n;
+  }
+
+  // Relative error (of the diagonal) of the mesh with k splits applied.
+  errorAt(k) {
+    if (k >= this.totalSplits) return 0;
+    if (k < this.rec.splits) return this.rec.sError[k];
+    // not decoded yet: the manifest's error of the batch before k's
+    const bs = this.manifest.batches;
+    let e = this.manifest.base.error;
+    for (const b of bs) { if (b.first_split + b.splits <= k) e = b.error; }
+    return e;
+  }
+
+  // Screen-space size in pixels of a relative error for `camera` over a viewport `height` px tall.
+  pixelsPerError(camera, height) {
+    const sphere = this.mesh.geometry.boundingSphere.clone().applyMatrix4(this.mesh.matrixWorld);
+    const diag = this.manifest.diagonal * this.mesh.matrixWorld.getMaxScaleOnAxis();
+    if (camera.isOrthographicCamera) return (diag * height * camera.zoom) / (camera.top - camera.bottom);
+    const camPos = new THREE.Vector3().setFromMatrixPosition(camera.matrixWorld);
+    const dist = Math.max(camPos.distanceTo(sphere.center) - sphere.radius, camera.near);
+    return (diag * height) / (2 * Math.tan(THREE.MathUtils.degToRad(camera.fov) / 2) * dist);
+  }
+  errorPixels(camera, height) { return this.errorAt(this.applied) * this.pixelsPerError(camera, height); }
+
+  // Splits needed: {splits} | {faces} (largest level with at most that many) | {level: name} |
+  // {pixels, camera, height} (smallest level whose error is under `pixels`). Returns
+  // {splits, batches} where batches is how many batches that needs (by the manifest), and
+  // exact = false when the answer depends on batches not decoded yet.
+  plan(target) {
+    const m = this.manifest, bs = m.batches;
+    const batchesFor = (k) => { let n = 0; while (n < bs.length && bs[n].first_split < k) n++; return n; };
+    if (target.level !== undefined) {
+      const lv = m.levels.find((l) => l.name === target.level);
+      if (!lv) throw new VeneerError(`no level ${target.level}`);
+      target = { splits: lv.splits };
+    }
+    if (target.splits !== undefined) {
+      const k = Math.max(0, Math.min(target.splits, this.totalSplits));
+      return { splits: k, batches: batchesFor(k), exact: true };
+    }
+    if (target.faces !== undefined) {
+      // batches whose first split may keep faces <= target: all whose start has faces <= target
+      let n = 0;
+      while (n < bs.length && (n === 0 ? m.base.faces : bs[n - 1].faces) < target.faces) n++;
+      if (n > this.batchesDecoded) return { splits: null, batches: n, exact: false };
+      let lo = 0, hi = this.rec.splits; // largest k with faces(k) <= target
+      while (lo < hi) {
+        const mid = (lo + hi + 1) >> 1;
+        if (this.F0 + this.rec.trisBefore(mid) <= target.faces) lo = mid; else hi = mid - 1;
+      }
+      return { splits: lo, batches: n, exact: true };
+    }
+    if (target.pixels !== undefined) {
+      const ppe = this.pixelsPerError(target.camera, target.height);
+      const limit = target.pixels / ppe;
+      let n = 0;
+      while (n < bs.length && (n === 0 ? m.base.error : bs[n - 1].error) > limit) n++;
+      if (n > this.batchesDecoded) return { splits: null, batches: n, exact: false };
+      let lo = 0, hi = this.rec.splits; // smallest k with errorAt(k) <= limit
+      while (lo < hi) {
+        const mid = (lo + hi) >> 1;
+        if (this.errorAt(mid) <= limit) hi = mid; else lo = mid + 1;
+      }
+      return { splits: lo, batches: n, exact: true };
+    }
+    throw new VeneerError('refineTo needs splits, faces, level or pixels');
+  }
+
+  // Fetches what the target needs and shows it (refining or coarsening). Resolves to the splits.
+  async refineTo(target) {
+    let p = this.plan(target);
+    if (!p.exact || p.batches > this.batchesDecoded) {
+      await this.fetchBatches(p.batches);
+      p = this.plan(target);
+    }
+    return this.setSplits(p.splits);
+  }
+
+  // Per frame: keeps the screen-space error under options.errorPixels, fetching batches as needed
+  // (without waiting), coarsening only with options.autoCoarsen.
+  update(camera, height) {
+    if (!this.rec || this._error) return;
+    camera.updateMatrixWorld();
+    const p = this.plan({ pixels: this.options.errorPixels, camera, height });
+    if (p.batches > this.batchesDecoded && !this._pending) {
+      this._pending = this.fetchBatches(p.batches).finally(() => { this._pending = null; }).catch(() => {});
+    }
+    const k = p.exact ? p.splits : this.rec.splits;
+    if (k > this.applied || (this.options.autoCoarsen && k < this.applied)) this.setSplits(k);
+  }
+
+  // FNV-1a 32 of the index buffer (u32, wire order) then the vertex buffer interleaved as
+  // core::RenderMesh (xyz, then the attribute row; one vertex per wedge), as lod_hash prints.
+  hash() {
+    const F = this.F, W = this.W, stride = 3 + this.stride;
+    const idx = new Uint8Array(this.index.buffer, 0, F * 12);
+    const hi = fnv1a32(idx);
+    const v = new Float32Array(W * stride);
+    for (let w = 0; w < W; w++) {
+      v[w * stride] = this.pos[w * 3];
+      v[w * stride + 1] = this.pos[w * 3 + 1];
+      v[w * stride + 2] = this.pos[w * 3 + 2];
+      this._readRow(w, v, w * stride + 3);
+    }
+    const h = fnv1a32(new Uint8Array(v.buffer), hi);
+    const hex = (x) => x.toString(16).padStart(8, '0');
+    return { splits: this.applied, faces: F, wedges: W, hash: hex(h), index: hex(hi), vertex: hex(fnv1a32(new Uint8Array(v.buffer))) };
+  }
+
+  progress() {
+    return { splits: this.applied, totalSplits: this.totalSplits, faces: this.F, wedges: this.W, bytes: this.bytes,
+      batches: this.batchesDecoded, error: this.errorAt(this.applied), timing: { ...this.timing } };
+  }
+
+  _emit(type, extra = {}) {
+    this.dispatchEvent(new CustomEvent(type, { detail: { ...this.progress(), ...extra } }));
+  }
+
+  dispose() {
+    if (this.geometry) this.geometry.dispose();
+    for (const m of this.materials || []) {
+      for (const k of ['map', 'normalMap', 'roughnessMap', 'metalnessMap', 'aoMap', 'emissiveMap']) if (m[k]) m[k].dispose();
+      m.dispose();
+    }
+  }
+}
+
+// For tests and benches.
+export const internal = { RangeDecoder, Grid, parseBaseHeader, finishBase, decodeBatch, Topology, Record, validateManifest };
