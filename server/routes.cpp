@@ -3,6 +3,8 @@
 //   POST   /v1/models                         upload (token); 202 {id, status_url} / 200 if built
 //   GET    /v1/models?page=&per_page=         built models, paged
 //   GET    /v1/models/{id}                    manifest.json, or 202 {state, progress} while building
+//   GET    /v1/models/{id}/, .../manifest.json the same (the manifest's relative urls resolve against
+//                                             /v1/models/{id}/)
 //   DELETE /v1/models/{id}                    (token) 204
 //   GET    /v1/models/{id}/base               base.vnb
 //   GET    /v1/models/{id}/batches/{k}        batch-k.vns
@@ -20,6 +22,7 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -194,6 +197,41 @@ std::multimap<std::string, std::string> params_of(const Request& req) {
   return std::multimap<std::string, std::string>(req.params.begin(), req.params.end());
 }
 
+std::string percent_decode(const std::string& s) {
+  std::string out;
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '+') {
+      out += ' ';
+    } else if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
+               std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
+      out += char(std::stoi(s.substr(i + 1, 2), nullptr, 16));
+      i += 2;
+    } else {
+      out += s[i];
+    }
+  }
+  return out;
+}
+
+// The query string's parameters only (httplib also folds a form-encoded body into req.params,
+// and an upload's body is never parameters).
+std::multimap<std::string, std::string> query_of(const Request& req) {
+  std::multimap<std::string, std::string> out;
+  size_t q = req.target.find('?');
+  if (q == std::string::npos) return out;
+  const std::string query = req.target.substr(q + 1);
+  size_t p = 0;
+  while (p < query.size()) {
+    size_t amp = query.find('&', p);
+    std::string item = query.substr(p, amp == std::string::npos ? std::string::npos : amp - p);
+    p = amp == std::string::npos ? query.size() : amp + 1;
+    if (item.empty()) continue;
+    size_t eq = item.find('=');
+    out.emplace(percent_decode(item.substr(0, eq)), eq == std::string::npos ? "" : percent_decode(item.substr(eq + 1)));
+  }
+  return out;
+}
+
 // Parses a decimal query value; false (and a 400) on garbage.
 bool query_size(const Request& req, Response& res, const char* key, size_t fallback, size_t& out) {
   out = fallback;
@@ -268,11 +306,12 @@ bool origin_allowed(const Service::Impl& ctx, const std::string& origin) {
 
 void post_model(Service::Impl& ctx, const Request& req, Response& res) {
   if (!authorized(ctx, req, res)) return;
-  auto options = build_options_from_query(params_of(req));
+  const auto query = query_of(req);
+  auto options = build_options_from_query(query);
   if (!options.is_ok()) return fail(res, 400, "bad_request", options.status().message());
   if (req.body.empty()) return fail(res, 400, "bad_request", "empty body: send the model file as the request body");
   std::vector<uint8_t> bytes(req.body.begin(), req.body.end());
-  std::string hint = req.has_param("name") ? req.get_param_value("name") : "";
+  std::string hint = query.count("name") ? query.find("name")->second : "";
   core::FileFormat format = core::detect_format(bytes.data(), bytes.size(), hint);
   if (format == core::FileFormat::kUnknown)
     return fail(res, 415, status_code_name(StatusCode::kUnsupportedFormat),
@@ -668,6 +707,7 @@ void install_routes(Service::Impl& ctx) {
   svr.Get("/v1/models", wrap("models_list", list_models));
   svr.Get("/v1/models/" + id, wrap("model_get", get_model));
   svr.Delete("/v1/models/" + id, wrap("model_delete", delete_model));
+  svr.Get("/v1/models/" + id + "/(?:manifest\\.json)?", wrap("model_get", get_model));  // the base URL of relative urls
   svr.Get("/v1/models/" + id + "/base", wrap("model_base", get_base));
   svr.Get("/v1/models/" + id + "/info", wrap("model_info", get_info));
   svr.Get("/v1/models/" + id + "/batches/([0-9]+)", wrap("model_batch", get_batch));
@@ -710,7 +750,7 @@ void install_routes(Service::Impl& ctx) {
     }
   });
   // Unrouted and httplib-generated errors (404, 413, 400...) get the JSON error shape too.
-  svr.set_error_handler(httplib::Server::HandlerWithResponse([](const Request&, Response& res) {
+  svr.set_error_handler(httplib::Server::HandlerWithResponse([](const Request& req, Response& res) {
     if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
     const char* code = res.status == 404 ? "not_found"
                        : res.status == 413 ? "too_large"
@@ -719,6 +759,8 @@ void install_routes(Service::Impl& ctx) {
     std::string message = res.status == 404 ? "no such route"
                           : res.status == 413 ? "upload larger than the server's --max-upload"
                                               : "request refused (" + std::to_string(res.status) + ")";
+    if (res.status == 413 && req.get_header_value("Content-Type") == "application/x-www-form-urlencoded")
+      message = "form-encoded bodies are limited to 8 KB: send the file as Content-Type: application/octet-stream";
     res.set_content(nlohmann::json{{"code", code}, {"message", message}}.dump(), "application/json");
     return httplib::Server::HandlerResponse::Handled;
   }));

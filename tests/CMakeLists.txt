@@ -40,6 +40,8 @@ add_executable(server_tests
   server/http_test.cpp
 )
 target_link_libraries(server_tests PRIVATE veneer_server veneer_test_support veneer_warnings GTest::gtest_main)
+target_compile_definitions(server_tests PRIVATE VENEER_CLI="$<TARGET_FILE:veneer>")  # kill -9 test
+add_dependencies(server_tests veneer)
 gtest_discover_tests(server_tests TEST_PREFIX "server." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
 # Exported files must pass the Khronos glTF validator (npm gltf-validator, installed by

@@ -10,6 +10,11 @@
 #include <fstream>
 #include <limits>
 
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include "core/refine.h"
 #include "proto/proto.h"
 #include "server/store.h"
@@ -97,6 +102,21 @@ void check_model(httplib::Client& c, const std::string& id, const core::Asset& o
   json manifest = json::parse(m->body, nullptr, false);
   ASSERT_FALSE(manifest.is_discarded());
   EXPECT_TRUE(proto::validate_manifest(manifest).is_ok()) << proto::validate_manifest(manifest).to_string();
+  // the manifest's urls are relative to /v1/models/{id}/
+  auto slash = c.Get(("/v1/models/" + id + "/").c_str());
+  ASSERT_TRUE(slash && slash->status == 200);
+  EXPECT_EQ(slash->body, m->body);
+  EXPECT_EQ(c.Get(("/v1/models/" + id + "/manifest.json").c_str())->body, m->body);
+  if (manifest.contains("batches") && manifest["batches"].is_array())
+    for (const json& b : manifest["batches"])
+      if (b.contains("url")) {
+        auto r = c.Get(("/v1/models/" + id + "/" + b["url"].get<std::string>()).c_str());
+        ASSERT_TRUE(r);
+        EXPECT_EQ(r->status, 200) << b["url"];
+        if (b.contains("bytes")) {
+          EXPECT_EQ(r->body.size(), b["bytes"].get<size_t>());
+        }
+      }
   auto info_r = c.Get(("/v1/models/" + id + "/info").c_str());
   ASSERT_TRUE(info_r && info_r->status == 200);
   json info = json::parse(info_r->body);
@@ -351,6 +371,14 @@ TEST(Http, EveryErrorHasItsStatusAndCode) {
   EXPECT_EQ(garbage->status, 415) << garbage->body;
   EXPECT_EQ(error_code(garbage), "unsupported_format");
   EXPECT_EQ(post_model(c, {})->status, 400);
+  // curl --data-binary sends form encoding: the body is still the file, never parameters
+  auto form = c.Post("/v1/models", "hello", "application/x-www-form-urlencoded");
+  ASSERT_TRUE(form);
+  EXPECT_EQ(form->status, 415) << form->body;
+  auto big_form = c.Post("/v1/models", std::string(20000, 'v'), "application/x-www-form-urlencoded");
+  ASSERT_TRUE(big_form);
+  EXPECT_EQ(big_form->status, 413);
+  EXPECT_NE(big_form->body.find("application/octet-stream"), std::string::npos) << big_form->body;
   // 422: a GLB-shaped file the importer refuses, with its message
   std::vector<uint8_t> bin;
   json doc = cube_gltf(bin);
@@ -512,6 +540,65 @@ TEST(Http, RestartAfterACrashRebuildsTheModel) {
     auto original = core::import_memory(body, core::FileFormat::kGlb, {});
     check_model(c, id, *original);
   }
+}
+
+// The real thing: `veneer build` killed with SIGKILL while it builds, then a server on the same
+// store: the store is consistent (no temporaries, no half model visible) and the model is
+// rebuilt to completion.
+TEST(Http, KillDashNineDuringABuildThenRestart) {
+  test::TempDir dir;
+  auto o = options_for(dir);
+  const std::string model = dir.path + "/big.glb";
+  {
+    auto glb = core::export_glb(test::make_grid(160));  // 51200 triangles: long enough to interrupt
+    ASSERT_TRUE(glb.is_ok());
+    std::ofstream(model, std::ios::binary).write(reinterpret_cast<const char*>(glb->data()), std::streamsize(glb->size()));
+  }
+  pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    int devnull = ::open("/dev/null", O_WRONLY);
+    dup2(devnull, 1);
+    dup2(devnull, 2);
+    execl(VENEER_CLI, VENEER_CLI, "build", model.c_str(), "--store", o.store.c_str(), "-j", "1", (char*)nullptr);
+    _exit(127);
+  }
+  // wait (bounded) until the build runs, then kill it
+  bool saw_running = false;
+  auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60)) {
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(o.store + "/models", ec)) {
+      std::ifstream st(e.path() / "status.json");
+      std::string text((std::istreambuf_iterator<char>(st)), {});
+      if (text.find("running") != std::string::npos) saw_running = true;
+    }
+    if (saw_running) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ::kill(pid, SIGKILL);
+  int wstatus = 0;
+  ::waitpid(pid, &wstatus, 0);
+  EXPECT_TRUE(saw_running) << "the build never reported running";
+  std::vector<std::string> ids;
+  for (const auto& e : fs::directory_iterator(o.store + "/models")) ids.push_back(e.path().filename().string());
+  ASSERT_EQ(ids.size(), 1u);
+  const bool finished_anyway = fs::exists(o.store + "/models/" + ids[0] + "/manifest.json");
+  std::printf("kill -9 landed %s the build finished\n", finished_anyway ? "after" : "before");
+  RunningServer srv(o);
+  auto c = srv.client();
+  for (const auto& e : fs::recursive_directory_iterator(o.store))
+    EXPECT_NE(e.path().filename().string().rfind(".tmp-", 0), 0u) << e.path();
+  if (!finished_anyway) {
+    EXPECT_EQ(srv.service->store().recovered(), ids);
+  }
+  EXPECT_EQ(test::wait_built(c, ids[0]), 200);
+  auto lod = c.Get(("/v1/models/" + ids[0] + "/lod.glb?level=full").c_str());
+  ASSERT_TRUE(lod && lod->status == 200);
+  auto imported = core::import_memory(bytes_of(lod->body), core::FileFormat::kGlb, {});
+  ASSERT_TRUE(imported.is_ok());
+  EXPECT_EQ(imported->mesh.triangle_count(), 51200u);
 }
 
 }  // namespace
