@@ -65,6 +65,17 @@ add_test(NAME threejs_loads_exports_in_chromium
     -P ${CMAKE_CURRENT_SOURCE_DIR}/three_loads_exports.cmake)
 set_tests_properties(threejs_loads_exports_in_chromium PROPERTIES TIMEOUT 300)
 
+# The browser client (web/veneer-client.mjs) and viewer against a real `veneer serve`, in
+# headless Chromium: its buffers hash like the C++ reference's (lod_hash) at several levels, and
+# the full level looks like the original GLB.
+add_executable(lod_hash tools/lod_hash.cpp)
+target_link_libraries(lod_hash PRIVATE veneer_proto veneer_core veneer_warnings TinyGLTF::TinyGLTF ${CMAKE_DL_LIBS})
+add_test(NAME web_viewer_refines_in_chromium
+  COMMAND ${CMAKE_COMMAND} -DVENEER=$<TARGET_FILE:veneer> -DLOD_HASH=$<TARGET_FILE:lod_hash>
+    -DNODE=${NODE_EXECUTABLE} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/output/viewer
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/viewer_test.cmake)
+set_tests_properties(web_viewer_refines_in_chromium PROPERTIES TIMEOUT 600)
+
 add_test(NAME report_writes_table_contact_sheet_and_plot
   COMMAND ${CMAKE_COMMAND} -DVENEER=$<TARGET_FILE:veneer> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/output/report
     -DMODEL=${CMAKE_CURRENT_SOURCE_DIR}/data/models/painted_wooden_stool/painted_wooden_stool_1k.gltf

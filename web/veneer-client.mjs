@@ -957,10 +957,15 @@ export class VeneerModel extends EventTarget {
     const box = new THREE.Box3();
     const v = new THREE.Vector3();
     for (let p = 0; p < h.P; p++) box.expandByPoint(v.fromArray(base.positions, p * 3));
+    const mb = this.manifest.bounds;
+    const given = mb && Array.isArray(mb.min) && Array.isArray(mb.max) ? new THREE.Box3().set(
+      new THREE.Vector3().fromArray(mb.min), new THREE.Vector3().fromArray(mb.max)) : null;
+    // the manifest's box when it has one, else the base's (framing); culling bounds add the
+    // base's error so no refinement pokes out of them
+    this.bounds = given && !given.isEmpty() && given.getSize(v).lengthSq() > 0 ? given : box.clone();
     const slack = (this.manifest.base.error || 0) * this.manifest.diagonal;
-    box.expandByScalar(slack);
-    geometry.boundingBox = box;
-    geometry.boundingSphere = box.getBoundingSphere(new THREE.Sphere());
+    geometry.boundingBox = box.clone().union(this.bounds).expandByScalar(slack);
+    geometry.boundingSphere = geometry.boundingBox.getBoundingSphere(new THREE.Sphere());
     this.mesh = new THREE.Mesh(geometry, []);
     this.mesh.name = 'veneer:' + this.manifest.id;
     this.object = this.mesh;

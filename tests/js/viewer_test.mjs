@@ -1,0 +1,183 @@
+// The showroom viewer and the browser client against a real `veneer serve`, in headless Chromium:
+//  - the catalogue lists every model with a thumbnail;
+//  - the model view shows the base, then refines to the full level without console errors;
+//  - VeneerModel.hash() equals the C++ reference's (lod_hash) at the base, a middle level and
+//    the full level, refining and coarsening;
+//  - corrupt batches are refused with an Error;
+//  - a screenshot at the full level matches the original GLB (GLTFLoader, lod.glb?level=full)
+//    under the same camera within a small RMS, and the base-level screenshot differs more.
+// usage: node viewer_test.mjs --veneer BIN --lod-hash BIN --out DIR MODEL...
+import fs from 'node:fs';
+import path from 'node:path';
+import { launch, webDir } from './browser.mjs';
+import { buildStore, serveStore, lodHash, readJson } from './veneer_server.mjs';
+
+const args = process.argv.slice(2);
+const opt = (k) => { const i = args.indexOf(k); if (i < 0) throw new Error(`missing ${k}`); const v = args[i + 1]; args.splice(i, 2); return v; };
+const veneer = opt('--veneer'), lodHashTool = opt('--lod-hash'), out = path.resolve(opt('--out'));
+const models = args.map((a) => path.resolve(a));
+// thresholds (RGB RMS over 0..255, whole 800x600 frame)
+const MAX_RMS_FULL_VS_ORIGINAL = Number(process.env.VIEWER_MAX_RMS ?? 3);
+const MAX_RMS_FULL_VS_SOURCE = Number(process.env.VIEWER_MAX_RMS_SOURCE ?? 4); // the unquantized upload
+const MIN_RMS_BASE_VS_FULL_FACTOR = 1.5; // base-vs-full must exceed this times full-vs-original
+const MIN_RMS_BASE_VS_FULL = 0.5;
+
+fs.rmSync(out, { recursive: true, force: true });
+fs.mkdirSync(out, { recursive: true });
+const store = path.join(out, 'store');
+const entries = buildStore(veneer, store, models);
+let failures = 0;
+const fail = (m) => { console.log('FAIL ' + m); failures++; };
+
+const server = await serveStore(veneer, store, webDir);
+const context = await launch({ webgl: true });
+const withTimeout = (p, ms, what) => Promise.race([p, new Promise((_, no) => setTimeout(() => no(new Error(`timeout: ${what} (${ms} ms)`)), ms))]);
+
+try {
+  const page = await context.newPage();
+  await page.setViewportSize({ width: 800, height: 644 }); // the 3D view is 800 x 600 under the header
+  const errors = [];
+  page.on('pageerror', (e) => errors.push('pageerror: ' + String(e)));
+  page.on('console', (m) => { if (m.type() === 'error') errors.push('console: ' + m.text()); });
+  page.setDefaultTimeout(60000);
+  // the uploaded source files (glTF + bin + textures) under /__source/, for the comparison
+  const sourceDirs = Object.fromEntries(entries.map((e) => [path.basename(e.file), path.dirname(e.file)]));
+  await page.route('**/__source/**', async (route) => {
+    const rel = decodeURIComponent(new URL(route.request().url()).pathname.slice('/__source/'.length));
+    const first = Object.keys(sourceDirs).find((f) => rel === f) ?? null;
+    const dir = first ? sourceDirs[first] : Object.values(sourceDirs).find((d) => fs.existsSync(path.join(d, rel)));
+    const file = dir ? path.join(dir, rel) : null;
+    if (!file || !fs.existsSync(file)) return route.fulfill({ status: 404, body: 'no ' + rel });
+    return route.fulfill({ status: 200, body: fs.readFileSync(file) });
+  });
+
+  // ---- catalogue
+  await page.goto(`${server.base}/`);
+  await page.waitForFunction(() => window.viewer && window.viewer.catalogueReady === true, null, { timeout: 120000 });
+  const thumbs = await page.evaluate(() => [...document.querySelectorAll('.card img')].filter((i) => i.naturalWidth > 0).length);
+  await page.screenshot({ path: path.join(out, 'catalogue.png') });
+  console.log(`catalogue: ${thumbs} thumbnails for ${entries.length} models`);
+  if (thumbs !== entries.length) fail(`catalogue shows ${thumbs} thumbnails, expected ${entries.length}`);
+
+  for (const e of entries) {
+    const name = path.basename(e.file).replace(/\.[a-z]+$/, '');
+    const manifest = readJson(path.join(e.dir, 'manifest.json'));
+    const total = manifest.full.splits;
+    const mid = Math.floor(total * 0.37) + 1; // not on a batch boundary
+    const ref = Object.fromEntries(lodHash(lodHashTool, e.dir, [0, mid, total]).map((r) => [r.splits, r]));
+
+    await page.goto(`${server.base}/?auto=0#/model/${e.id}`);
+    await page.waitForFunction(() => window.viewer.view && ['base', 'failed'].includes(window.viewer.view.state), null, { timeout: 60000 });
+    const baseInfo = await page.evaluate(() => ({ state: window.viewer.view.state, timing: window.viewer.view.timing,
+      model: window.viewer.model && window.viewer.model.timing,
+      bytes: window.viewer.model && window.viewer.model.bytes, nav: performance.now() }));
+    if (baseInfo.state !== 'base') { fail(`${name}: the base did not load: ${errors.join('; ')}`); continue; }
+    const t0 = await withTimeout(page.evaluate(async () => {
+      const v = window.viewer.view, m = v.model;
+      const h0 = m.hash();
+      const t = performance.now();
+      await v.goTo(m.totalSplits);
+      return { h0, full: performance.now() - v.timing.start, refine: performance.now() - t, bytes: m.bytes };
+    }), 120000, 'refine to full');
+    console.log(`${name}: first render ${baseInfo.timing.firstRender.toFixed(0)} ms after open (manifest ${baseInfo.model.manifest.toFixed(0)} ms, ` +
+      `base decoded ${baseInfo.model.base.toFixed(0)} ms, ${baseInfo.bytes} bytes), ` +
+      `full level ${t0.full.toFixed(0)} ms after open (fetch+decode+apply ${t0.refine.toFixed(0)} ms, ${t0.bytes} bytes)`);
+
+    // hashes at several levels, refining and coarsening
+    const order = [total, mid, 0, mid, total];
+    const got = await page.evaluate(async (ks) => {
+      const m = window.viewer.model, out = [];
+      for (const k of ks) { m.setSplits(k); out.push(m.hash()); }
+      return out;
+    }, order);
+    got.unshift(t0.h0);
+    [0, ...order].forEach((k, i) => {
+      const r = ref[k], g = got[i];
+      const ok = r && g.splits === k && g.hash === r.hash && g.faces === r.faces && g.wedges === r.wedges;
+      console.log(`${name}: splits ${String(k).padStart(5)}: JS ${g.hash} (index ${g.index}, vertex ${g.vertex}, ${g.faces} faces) ` +
+        `C++ ${r.hash} (index ${r.index}, vertex ${r.vertex}, ${r.faces} faces)${ok ? '' : '  FAIL'}`);
+      if (!ok) fail(`${name}: hash differs at ${k} splits`);
+    });
+
+    // corrupt data is refused with an Error
+    const refusals = await page.evaluate(async (id) => {
+      const { VeneerModel } = await import('/web/veneer-client.mjs');
+      const m = new VeneerModel(`/v1/models/${id}`);
+      await m.load();
+      const b0 = new Uint8Array(await (await fetch(`/v1/models/${id}/batches/0`)).arrayBuffer());
+      const b1 = m.manifest.batches.length > 1 ? new Uint8Array(await (await fetch(`/v1/models/${id}/batches/1`)).arrayBuffer()) : null;
+      const out = [];
+      const attempt = (what, bytes) => {
+        try { m.decodeBatchBytes(bytes); out.push(`${what}: accepted`); } catch (e) { out.push(`${what}: ${e.name}: ${e.message}`); }
+      };
+      attempt('truncated', b0.slice(0, b0.length - 3));
+      if (b1) attempt('out of order', b1);
+      const bad = b0.slice(); bad[0] = 0x58;
+      attempt('bad magic', bad);
+      const big = b0.slice(); new DataView(big.buffer).setUint32(24, 999999, true);
+      attempt('wrong counts', big);
+      m.dispose();
+      return out;
+    }, e.id);
+    for (const r of refusals) {
+      console.log(`${name}: corrupt batch, ${r}`);
+      if (!/VeneerError/.test(r)) fail(`${name}: corrupt batch not refused: ${r}`);
+    }
+
+    // screenshots under one camera
+    const shots = await withTimeout(page.evaluate(async ([total, sourceUrl]) => {
+      const v = window.viewer.view, m = v.model;
+      await m.texturesReady;
+      const grab = () => v.capture();
+      m.setSplits(total);
+      const full = grab();
+      await v.showOriginal(true);
+      const original = grab();
+      await v.showOriginal(true, sourceUrl);
+      const source = grab();
+      await v.showOriginal(false);
+      m.setSplits(0);
+      const base = grab();
+      m.setSplits(total);
+      v.paused = false;
+      const load = (url) => new Promise((ok, no) => { const i = new Image(); i.onload = () => ok(i); i.onerror = no; i.src = url; });
+      const pixels = async (url) => {
+        const img = await load(url);
+        const c = document.createElement('canvas');
+        c.width = img.width; c.height = img.height;
+        const g = c.getContext('2d');
+        g.drawImage(img, 0, 0);
+        return g.getImageData(0, 0, c.width, c.height).data;
+      };
+      const [pf, po, pb, ps] = await Promise.all([pixels(full), pixels(original), pixels(base), pixels(source)]);
+      const rms = (a, b) => { let s = 0, n = 0; for (let i = 0; i < a.length; i += 4) for (let k = 0; k < 3; k++) { const d = a[i + k] - b[i + k]; s += d * d; n++; } return Math.sqrt(s / n); };
+      // the model must cover part of the frame (not an empty background)
+      const bg = [pf[0], pf[1], pf[2]];
+      let covered = 0;
+      for (let i = 0; i < pf.length; i += 4) if (Math.abs(pf[i] - bg[0]) + Math.abs(pf[i + 1] - bg[1]) + Math.abs(pf[i + 2] - bg[2]) > 30) covered++;
+      return { full, original, base, source, fullVsSource: rms(pf, ps), baseVsSource: rms(pb, ps), width: v.canvas.width, height: v.canvas.height, fullVsOriginal: rms(pf, po), baseVsFull: rms(pb, pf),
+        baseVsOriginal: rms(pb, po), covered: covered / (pf.length / 4) };
+    }, [total, `/__source/${encodeURIComponent(path.basename(e.file))}`]), 120000, 'screenshots');
+    for (const k of ['full', 'original', 'source', 'base'])
+      fs.writeFileSync(path.join(out, `${name}_${k}.png`), Buffer.from(shots[k].split(',')[1], 'base64'));
+    console.log(`${name}: ${shots.width}x${shots.height}, model covers ${(shots.covered * 100).toFixed(1)}% of the frame; RMS full vs original ` +
+      `${shots.fullVsOriginal.toFixed(3)}, base vs full ${shots.baseVsFull.toFixed(3)}, base vs original ${shots.baseVsOriginal.toFixed(3)}`);
+    console.log(`${name}: RMS full vs source file ${shots.fullVsSource.toFixed(3)}, base vs source file ${shots.baseVsSource.toFixed(3)}`);
+    if (!(shots.fullVsSource <= MAX_RMS_FULL_VS_SOURCE)) fail(`${name}: full level vs source file RMS ${shots.fullVsSource.toFixed(3)} > ${MAX_RMS_FULL_VS_SOURCE}`);
+    if (!(shots.baseVsSource >= MIN_RMS_BASE_VS_FULL_FACTOR * shots.fullVsSource))
+      fail(`${name}: the base level is as close to the source file as the full level`);
+    if (shots.covered < 0.05) fail(`${name}: the model covers only ${(shots.covered * 100).toFixed(1)}% of the frame`);
+    if (!(shots.fullVsOriginal <= MAX_RMS_FULL_VS_ORIGINAL)) fail(`${name}: full level vs original RMS ${shots.fullVsOriginal.toFixed(3)} > ${MAX_RMS_FULL_VS_ORIGINAL}`);
+    if (!(shots.baseVsFull >= Math.max(MIN_RMS_BASE_VS_FULL, MIN_RMS_BASE_VS_FULL_FACTOR * shots.fullVsOriginal)))
+      fail(`${name}: the base level looks too much like the full level (RMS ${shots.baseVsFull.toFixed(3)})`);
+    await page.screenshot({ path: path.join(out, `${name}_page.png`) });
+  }
+  if (errors.length) fail(`console errors: ${errors.join('; ')}`);
+} catch (e) {
+  fail(String(e && e.stack ? e.stack : e));
+} finally {
+  await context.close().catch(() => {});
+  await server.stop();
+}
+console.log(failures ? `${failures} failures` : 'viewer test passed');
+process.exit(failures ? 1 : 0);
