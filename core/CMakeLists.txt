@@ -6,6 +6,7 @@ add_library(veneer_core STATIC
   io/import.cpp
   io/gltf_import.cpp
   io/obj_import.cpp
+  io/zip_import.cpp
   io/gltf_export.cpp
   io/obj_export.cpp
   io/image_info.cpp
@@ -20,4 +21,4 @@ target_link_libraries(veneer_core
   PRIVATE veneer_warnings
           TinyGLTF::TinyGLTF   # must precede draco::draco (DEPS.md: libdraco exports its own tinygltf)
           draco::draco         # shared only; never draco_static
-          PkgConfig::STB Eigen3::Eigen)
+          PkgConfig::STB Eigen3::Eigen ZLIB::ZLIB)   # zlib: deflated entries of zip uploads

@@ -85,6 +85,7 @@ const char* format_extension(core::FileFormat f) {
     case core::FileFormat::kGlb: return "glb";
     case core::FileFormat::kGltf: return "gltf";
     case core::FileFormat::kObj: return "obj";
+    case core::FileFormat::kZip: return "zip";
     case core::FileFormat::kUnknown: return "";
   }
   return "";
@@ -94,6 +95,7 @@ core::FileFormat format_from_extension(const std::string& ext) {
   if (ext == "glb") return core::FileFormat::kGlb;
   if (ext == "gltf") return core::FileFormat::kGltf;
   if (ext == "obj") return core::FileFormat::kObj;
+  if (ext == "zip") return core::FileFormat::kZip;
   return core::FileFormat::kUnknown;
 }
 

@@ -315,7 +315,7 @@ void post_model(Service::Impl& ctx, const Request& req, Response& res) {
   core::FileFormat format = core::detect_format(bytes.data(), bytes.size(), hint);
   if (format == core::FileFormat::kUnknown)
     return fail(res, 415, status_code_name(StatusCode::kUnsupportedFormat),
-                "not a GLB, self-contained glTF or OBJ file");
+                "not a GLB, self-contained glTF, OBJ or zip (of a glTF or OBJ with its files)");
   const std::string canonical = options->canonical();
   const std::string id = make_model_id(bytes.data(), bytes.size(), canonical);
   const std::string status_url = "/v1/models/" + id;

@@ -324,7 +324,7 @@ Status Store::set_status(const std::string& id, const ModelStatus& s) {
 }
 
 std::string Store::source_name(const std::string& id) const {
-  for (const char* name : {"source.glb", "source.gltf", "source.obj"})
+  for (const char* name : {"source.glb", "source.gltf", "source.obj", "source.zip"})
     if (exists(id, name)) return name;
   return "";
 }

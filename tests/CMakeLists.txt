@@ -5,7 +5,7 @@ include(GoogleTest)
 get_filename_component(VENEER_SHARED_MODELS "${PROJECT_SOURCE_DIR}/../shared/data/models" ABSOLUTE)
 
 add_library(veneer_test_support STATIC support/mesh_factory.cpp)
-target_link_libraries(veneer_test_support PUBLIC veneer_core GTest::gtest PRIVATE PkgConfig::STB)
+target_link_libraries(veneer_test_support PUBLIC veneer_core GTest::gtest PRIVATE PkgConfig::STB ZLIB::ZLIB)
 target_compile_definitions(veneer_test_support PUBLIC
   VENEER_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   VENEER_SHARED_MODELS_DIR="${VENEER_SHARED_MODELS}"
@@ -21,6 +21,7 @@ add_executable(core_tests
   core/render_test.cpp
   core/decimate_test.cpp
   core/progressive_test.cpp
+  core/zip_test.cpp
 )
 target_link_libraries(core_tests PRIVATE veneer_test_support veneer_warnings
   TinyGLTF::TinyGLTF draco::draco PkgConfig::STB GTest::gtest_main ${CMAKE_DL_LIBS})

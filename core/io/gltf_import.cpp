@@ -316,13 +316,27 @@ bool finite_all(const std::vector<double>& v) {
 
 struct FsContext {
   bool allow = true;
+  const ZipFiles* files = nullptr;  // resolve in memory (zip upload) instead of the filesystem
+  std::string base_dir;
   uint64_t max_bytes = 0;
   std::string refused;  // first refused reference
   std::string missing;  // first missing file
 };
 
+// tinygltf joins base_dir and the URI; take base_dir back off for the archive lookup
+const std::vector<uint8_t>* zip_entry(const FsContext& ctx, const std::string& path) {
+  std::string rel = path;
+  if (!ctx.base_dir.empty() && rel.rfind(ctx.base_dir + "/", 0) == 0) rel = rel.substr(ctx.base_dir.size() + 1);
+  return find_zip_file(*ctx.files, ctx.base_dir == "." ? "" : ctx.base_dir, rel);
+}
+
 bool fs_exists(const std::string& path, void* user) {
   auto* ctx = static_cast<FsContext*>(user);
+  if (ctx->files) {
+    bool found = zip_entry(*ctx, path) != nullptr;
+    if (!found && ctx->missing.empty()) ctx->missing = path;
+    return found;
+  }
   if (!ctx->allow) {
     if (ctx->refused.empty()) ctx->refused = path;
     return false;
@@ -336,6 +350,16 @@ std::string fs_expand(const std::string& path, void*) { return path; }
 
 bool fs_read(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user) {
   auto* ctx = static_cast<FsContext*>(user);
+  if (ctx->files) {
+    const std::vector<uint8_t>* f = zip_entry(*ctx, path);
+    if (!f) {
+      if (ctx->missing.empty()) ctx->missing = path;
+      if (err) *err += "not in the archive: " + path;
+      return false;
+    }
+    out->assign(f->begin(), f->end());
+    return true;
+  }
   if (!ctx->allow) {
     if (ctx->refused.empty()) ctx->refused = path;
     if (err) *err += "external file reference refused: " + path;
@@ -479,6 +503,7 @@ Result<Asset> import_gltf(const std::vector<uint8_t>& bytes, bool binary, const 
   FsContext ctx;
   ctx.allow = options.allow_external_files;
   ctx.max_bytes = options.max_bytes;
+  ctx.files = options.files;
   tinygltf::FsCallbacks fs{&fs_exists, &fs_expand, &fs_read, &fs_write, &ctx};
   tinygltf::TinyGLTF loader;
   loader.SetFsCallbacks(fs);
@@ -486,6 +511,7 @@ Result<Asset> import_gltf(const std::vector<uint8_t>& bytes, bool binary, const 
   tinygltf::Model model;
   std::string err, warn;
   std::string base_dir = options.base_dir.empty() ? "." : options.base_dir;
+  ctx.base_dir = base_dir;
   bool ok;
   if (binary) {
     std::vector<uint8_t> glb;

@@ -33,6 +33,7 @@ Vec3 face_normal(const Vec3& a, const Vec3& b, const Vec3& c) {
 
 FileFormat detect_format(const uint8_t* data, size_t size, const std::string& name_hint) {
   if (size >= 4 && data[0] == 'g' && data[1] == 'l' && data[2] == 'T' && data[3] == 'F') return FileFormat::kGlb;
+  if (size >= 4 && data[0] == 'P' && data[1] == 'K' && data[2] == 3 && data[3] == 4) return FileFormat::kZip;
   size_t i = 0;
   if (size >= 3 && data[0] == 0xEF && data[1] == 0xBB && data[2] == 0xBF) i = 3;  // UTF-8 BOM
   while (i < size && std::isspace(data[i])) ++i;
@@ -120,10 +121,11 @@ Result<Asset> import_memory(const std::vector<uint8_t>& bytes, FileFormat format
     case FileFormat::kGlb: return import_gltf(bytes, true, options);
     case FileFormat::kGltf: return import_gltf(bytes, false, options);
     case FileFormat::kObj: return import_obj(bytes, options);
+    case FileFormat::kZip: return import_zip(bytes, options);
     case FileFormat::kUnknown: break;
   }
   if (bytes.empty()) return unsupported("the file is empty");
-  return unsupported("not a glTF, GLB or OBJ file");
+  return unsupported("not a glTF, GLB, OBJ or zip file");
 }
 
 Result<Asset> import_file(const std::string& path, ImportOptions options) {

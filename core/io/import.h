@@ -19,6 +19,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -27,7 +28,10 @@
 
 namespace veneer::core {
 
-enum class FileFormat { kUnknown, kGlb, kGltf, kObj };
+enum class FileFormat { kUnknown, kGlb, kGltf, kObj, kZip };
+
+// Files of a zip archive by their path inside it.
+using ZipFiles = std::map<std::string, std::vector<uint8_t>>;
 
 struct ImportOptions {
   // Read buffers, images and MTL files that the input names by relative path. Off for uploads:
@@ -42,9 +46,18 @@ struct ImportOptions {
   uint64_t max_bytes = uint64_t(2) << 30;
   // For OBJ files without an MTL: use this image as the base colour texture, when set.
   std::string obj_texture;
+  // When set, relative references resolve in this file set (a zip upload's entries) instead of
+  // the filesystem; base_dir is then a path inside it.
+  const ZipFiles* files = nullptr;
 };
 
-// Guesses the format from the first bytes (GLB magic, '{', OBJ keywords), then the name.
+// Reads a zip archive (stored or deflated entries) into memory. Errors: kCorrupt, kForbidden (an
+// entry name with ".." or an absolute path), kTooLarge (over max_bytes decompressed, a ratio
+// over 1000:1, more than 4096 entries), kUnsupportedFormat (encryption, zip64, other methods).
+Result<ZipFiles> read_zip(const std::vector<uint8_t>& zip, uint64_t max_bytes);
+
+// Guesses the format from the first bytes (GLB magic, zip magic, '{', OBJ keywords), then the name.
+// A zip holds one model (.glb, .gltf or .obj) with the files it references.
 FileFormat detect_format(const uint8_t* data, size_t size, const std::string& name_hint);
 
 Result<Asset> import_memory(const std::vector<uint8_t>& bytes, FileFormat format,

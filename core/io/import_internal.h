@@ -24,5 +24,9 @@ Status assemble_mesh(std::vector<SourcePrimitive>& primitives, const ImportOptio
 
 Result<Asset> import_gltf(const std::vector<uint8_t>& bytes, bool binary, const ImportOptions& options);
 Result<Asset> import_obj(const std::vector<uint8_t>& bytes, const ImportOptions& options);
+Result<Asset> import_zip(const std::vector<uint8_t>& bytes, const ImportOptions& options);
+
+// The file of the in-memory set that `ref` (relative to base_dir) names, or null.
+const std::vector<uint8_t>* find_zip_file(const ZipFiles& files, const std::string& base_dir, const std::string& ref);
 
 }  // namespace veneer::core

@@ -64,6 +64,11 @@ std::string rest_of(const Line& l) {
 }
 
 Result<std::vector<uint8_t>> read_side_file(const std::string& name, const ImportOptions& options) {
+  if (options.files) {
+    const std::vector<uint8_t>* f = find_zip_file(*options.files, options.base_dir, name);
+    if (!f) return not_found("missing file in the archive: " + name);
+    return *f;
+  }
   if (!options.allow_external_files) return forbidden("external file reference refused: " + name);
   std::string path = name;
   if (!path.empty() && path[0] != '/') path = (options.base_dir.empty() ? "." : options.base_dir) + "/" + name;

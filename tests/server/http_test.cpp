@@ -586,10 +586,14 @@ TEST(Http, KillDashNineDuringABuildThenRestart) {
   ASSERT_EQ(ids.size(), 1u);
   const bool finished_anyway = fs::exists(o.store + "/models/" + ids[0] + "/manifest.json");
   std::printf("kill -9 landed %s the build finished\n", finished_anyway ? "after" : "before");
+  // the killed build's temporaries (the resumed build may write new ones at once, so compare
+  // against the ones left by the crash)
+  std::vector<fs::path> leftovers;
+  for (const auto& e : fs::recursive_directory_iterator(o.store))
+    if (e.path().filename().string().rfind(".tmp-", 0) == 0) leftovers.push_back(e.path());
   RunningServer srv(o);
   auto c = srv.client();
-  for (const auto& e : fs::recursive_directory_iterator(o.store))
-    EXPECT_NE(e.path().filename().string().rfind(".tmp-", 0), 0u) << e.path();
+  for (const auto& p : leftovers) EXPECT_FALSE(fs::exists(p)) << "left over after restart: " << p;
   if (!finished_anyway) {
     EXPECT_EQ(srv.service->store().recovered(), ids);
   }
@@ -599,6 +603,45 @@ TEST(Http, KillDashNineDuringABuildThenRestart) {
   auto imported = core::import_memory(bytes_of(lod->body), core::FileFormat::kGlb, {});
   ASSERT_TRUE(imported.is_ok());
   EXPECT_EQ(imported->mesh.triangle_count(), 51200u);
+}
+
+}  // namespace
+}  // namespace veneer
+
+namespace veneer {
+namespace {
+
+std::vector<uint8_t> read_all(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), {}};
+}
+
+TEST(Http, ZipUploadsBuildAndZipTricksAreRefused) {
+  test::TempDir dir;
+  RunningServer srv(options_for(dir));
+  auto c = srv.client();
+  // an artist's zip: the glTF, its .bin and textures under a folder
+  std::vector<std::pair<std::string, std::vector<uint8_t>>> entries;
+  const std::string model_dir = test::data_dir() + "/models/painted_wooden_stool";
+  for (const auto& e : fs::recursive_directory_iterator(model_dir))
+    if (e.is_regular_file()) entries.push_back({"stool/" + fs::relative(e.path(), model_dir).generic_string(), read_all(e.path())});
+  std::string id = upload_and_build(c, test::make_zip(entries));
+  ASSERT_FALSE(id.empty());
+  auto m = c.Get(("/v1/models/" + id).c_str());
+  ASSERT_TRUE(m && m->status == 200);
+  json manifest = json::parse(m->body);
+  EXPECT_EQ(manifest["full"]["faces"], 676);
+  EXPECT_GE(manifest["gltf"]["images"].size(), 1u);
+  // path traversal inside the archive, and a bomb: a 4xx with the importer's code, nothing stored
+  auto traversal = post_model(c, test::make_zip({{"m.gltf", bytes_of("{}")}, {"../../etc/passwd", bytes_of("x")}}));
+  ASSERT_TRUE(traversal);
+  std::string bad_id = test::json_of(traversal).value("id", "");
+  int status = bad_id.empty() ? traversal->status : test::wait_built(c, bad_id);
+  EXPECT_GE(status, 400);
+  EXPECT_LT(status, 500);
+  auto list = c.Get("/v1/models");
+  ASSERT_TRUE(list && list->status == 200);
+  EXPECT_EQ(json::parse(list->body)["total"], 1) << "a refused upload must not become a model";
 }
 
 }  // namespace

@@ -160,3 +160,53 @@ std::vector<std::vector<uint32_t>> canonical_triangles(const core::Mesh& m) {
 }
 
 }  // namespace veneer::test
+
+#include <zlib.h>
+
+namespace veneer::test {
+
+std::vector<uint8_t> make_zip(const std::vector<std::pair<std::string, std::vector<uint8_t>>>& entries, bool use_deflate,
+                              uint32_t claimed_size) {
+  std::vector<uint8_t> out, cd;
+  auto put16 = [](std::vector<uint8_t>& v, uint32_t x) {
+    v.push_back(uint8_t(x));
+    v.push_back(uint8_t(x >> 8));
+  };
+  auto put32 = [&](std::vector<uint8_t>& v, uint32_t x) {
+    put16(v, x & 0xffff);
+    put16(v, x >> 16);
+  };
+  for (const auto& [name, data] : entries) {
+    std::vector<uint8_t> comp = data;
+    if (use_deflate) {
+      comp.resize(compressBound(uLong(data.size())) + 16);
+      z_stream zs{};
+      deflateInit2(&zs, 9, Z_DEFLATED, -15, 8, Z_DEFAULT_STRATEGY);
+      zs.next_in = const_cast<Bytef*>(data.data());
+      zs.avail_in = uInt(data.size());
+      zs.next_out = comp.data();
+      zs.avail_out = uInt(comp.size());
+      deflate(&zs, Z_FINISH);
+      comp.resize(zs.total_out);
+      deflateEnd(&zs);
+    }
+    const uint32_t crc = uint32_t(crc32(0, data.data(), uInt(data.size())));
+    const uint32_t usize = claimed_size ? claimed_size : uint32_t(data.size());
+    const uint32_t offset = uint32_t(out.size());
+    put32(out, 0x04034b50u), put16(out, 20), put16(out, 0), put16(out, use_deflate ? 8 : 0), put16(out, 0), put16(out, 0);
+    put32(out, crc), put32(out, uint32_t(comp.size())), put32(out, usize), put16(out, uint32_t(name.size())), put16(out, 0);
+    out.insert(out.end(), name.begin(), name.end());
+    out.insert(out.end(), comp.begin(), comp.end());
+    put32(cd, 0x02014b50u), put16(cd, 20), put16(cd, 20), put16(cd, 0), put16(cd, use_deflate ? 8 : 0), put16(cd, 0), put16(cd, 0);
+    put32(cd, crc), put32(cd, uint32_t(comp.size())), put32(cd, usize), put16(cd, uint32_t(name.size())), put16(cd, 0);
+    put16(cd, 0), put16(cd, 0), put16(cd, 0), put32(cd, 0), put32(cd, offset);
+    cd.insert(cd.end(), name.begin(), name.end());
+  }
+  const uint32_t cd_offset = uint32_t(out.size());
+  out.insert(out.end(), cd.begin(), cd.end());
+  put32(out, 0x06054b50u), put16(out, 0), put16(out, 0), put16(out, uint32_t(entries.size())),
+      put16(out, uint32_t(entries.size())), put32(out, uint32_t(cd.size())), put32(out, cd_offset), put16(out, 0);
+  return out;
+}
+
+}  // namespace veneer::test

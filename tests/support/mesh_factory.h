@@ -31,3 +31,11 @@ std::string base64(const std::vector<uint8_t>& bytes);
 std::vector<std::vector<uint32_t>> canonical_triangles(const core::Mesh& mesh);
 
 }  // namespace veneer::test
+
+namespace veneer::test {
+// A zip archive of (name, bytes) entries, deflated (or stored when deflate is false); for the
+// zip upload tests. `claimed_size`, when non-zero, overrides the uncompressed size written in
+// the headers (a lying archive).
+std::vector<uint8_t> make_zip(const std::vector<std::pair<std::string, std::vector<uint8_t>>>& entries, bool deflate = true,
+                              uint32_t claimed_size = 0);
+}  // namespace veneer::test
