@@ -4,6 +4,8 @@ include(GoogleTest)
 # The shared model set sits beside the checkout when present; tests that use it skip otherwise.
 get_filename_component(VENEER_SHARED_MODELS "${PROJECT_SOURCE_DIR}/../shared/data/models" ABSOLUTE)
 
+find_program(NODE_EXECUTABLE node REQUIRED)
+
 add_library(veneer_test_support STATIC support/mesh_factory.cpp)
 target_link_libraries(veneer_test_support PUBLIC veneer_core GTest::gtest PRIVATE PkgConfig::STB ZLIB::ZLIB)
 target_compile_definitions(veneer_test_support PUBLIC
@@ -44,10 +46,14 @@ target_link_libraries(server_tests PRIVATE veneer_server veneer_test_support ven
 target_compile_definitions(server_tests PRIVATE VENEER_CLI="$<TARGET_FILE:veneer>")  # kill -9 test
 add_dependencies(server_tests veneer)
 gtest_discover_tests(server_tests TEST_PREFIX "server." DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+add_test(NAME gltf_validator_accepts_served_lods
+  COMMAND ${CMAKE_COMMAND} -DSERVER_TESTS=$<TARGET_FILE:server_tests> -DNODE=${NODE_EXECUTABLE}
+    -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/output/served_lods
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/validate_served.cmake)
+set_tests_properties(gltf_validator_accepts_served_lods PROPERTIES TIMEOUT 600)
 
 # Exported files must pass the Khronos glTF validator (npm gltf-validator, installed by
 # scripts/install-deps into web/node_modules).
-find_program(NODE_EXECUTABLE node REQUIRED)
 add_test(NAME gltf_validator_accepts_exports
   COMMAND ${CMAKE_COMMAND}
     -DVENEER=$<TARGET_FILE:veneer> -DNODE=${NODE_EXECUTABLE}

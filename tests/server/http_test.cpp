@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -94,6 +95,15 @@ core::Mesh welded(core::Mesh m) {
 
 // Everything a client does: manifest, base, every batch, decode, refine to each level; each
 // level equals lod.glb?level=NAME, the full level the original (up to quantization).
+// Served GLBs go to $VENEER_SERVED_LODS_DIR, when set, for the Khronos validator (ctest
+// gltf_validator_accepts_served_lods runs this test, then the validator).
+void save_served(const std::string& name, const std::string& body) {
+  const char* dir = std::getenv("VENEER_SERVED_LODS_DIR");
+  if (!dir) return;
+  fs::create_directories(dir);
+  std::ofstream(std::string(dir) + "/" + name + ".glb", std::ios::binary).write(body.data(), std::streamsize(body.size()));
+}
+
 void check_model(httplib::Client& c, const std::string& id, const core::Asset& original) {
   auto m = c.Get(("/v1/models/" + id).c_str());
   ASSERT_TRUE(m);
@@ -163,6 +173,7 @@ void check_model(httplib::Client& c, const std::string& id, const core::Asset& o
     auto glb = c.Get(("/v1/models/" + id + "/lod.glb?level=" + q).c_str());
     ASSERT_TRUE(glb);
     ASSERT_EQ(glb->status, 200) << glb->body;
+    save_served(id + "-" + std::to_string(k), glb->body);
     EXPECT_EQ(glb->get_header_value("Content-Type"), "model/gltf-binary");
     auto imported = core::import_memory(bytes_of(glb->body), core::FileFormat::kGlb, {});
     ASSERT_TRUE(imported.is_ok()) << imported.status().to_string();
@@ -197,6 +208,7 @@ void check_model(httplib::Client& c, const std::string& id, const core::Asset& o
   EXPECT_GE(imported->mesh.triangle_count() + 2, pm.faces_at(pm.splits_for_target(mid)));
   auto draco = c.Get(("/v1/models/" + id + "/lod.glb?ratio=0.5&draco=1").c_str());
   ASSERT_TRUE(draco && draco->status == 200) << body_of(draco);
+  save_served(id + "-half-draco", draco->body);
   auto dimp = core::import_memory(bytes_of(draco->body), core::FileFormat::kGlb, {});
   ASSERT_TRUE(dimp.is_ok()) << dimp.status().to_string();
   EXPECT_NE(draco->body.find("KHR_draco_mesh_compression"), std::string::npos);
