@@ -7,6 +7,7 @@
 #include <sys/stat.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <sstream>
 #include <thread>
 
@@ -34,6 +35,7 @@ int run_serve(int argc, char** argv) {
                  "  --host H          address to bind (default 127.0.0.1: this machine only)\n"
                  "  --port P          port (default 8080; 0 picks a free one and prints it)\n"
                  "  --token-file F    bearer token (first line of F) required for uploads and deletes\n"
+                 "                    (or the environment variable VENEER_TOKEN; never logged)\n"
                  "  --threads N       HTTP worker threads (default 8)\n"
                  "  --workers N       parallel builds (default 1)\n"
                  "  --queue N         queued builds before uploads get 503 (default 16)\n"
@@ -68,6 +70,7 @@ int run_serve(int argc, char** argv) {
     return 2;
   }
   o.max_upload = *max_upload;
+  if (const char* env = std::getenv("VENEER_TOKEN"); env && *env && !args.get("token-file")) o.token = env;
   if (auto tf = args.get("token-file")) {
     auto token = server::read_token_file(*tf);
     if (!token.is_ok()) {

@@ -10,6 +10,9 @@ WORKDIR /src
 COPY . .
 RUN cmake -S . -B /build -DCMAKE_BUILD_TYPE=Release -DVENEER_BUILD_TESTS=OFF -DVENEER_BUILD_BENCHMARKS=OFF \
  && cmake --build /build -j "$(nproc)" --target veneer
+# the showroom viewer's JavaScript dependencies (three, draco3d), from the same lock file as CI
+RUN apt-get update && apt-get install -y --no-install-recommends nodejs npm && rm -rf /var/lib/apt/lists/* \
+ && cd web && npm ci --omit=dev --no-audit --no-fund
 
 FROM debian:bookworm-slim AS runtime
 RUN apt-get update \
@@ -19,7 +22,12 @@ RUN apt-get update \
  && useradd --system --home /var/lib/veneer veneer
 COPY --from=builder /build/cli/veneer /usr/local/bin/veneer
 COPY --from=builder /src/tests/data/models /usr/share/veneer/demo
+COPY --from=builder /src/web /usr/share/veneer/web
 USER veneer
 RUN veneer --help
+EXPOSE 8080
+# The store is a volume; the token comes from VENEER_TOKEN or --token-file (never logged).
+# Inside a container the server must bind all interfaces; publish the port on the host's
+# loopback (compose.yaml) or behind a proxy.
 ENTRYPOINT ["veneer"]
-CMD ["--help"]
+CMD ["serve", "--store", "/var/lib/veneer/store", "--host", "0.0.0.0", "--port", "8080", "--web", "/usr/share/veneer/web"]

@@ -174,8 +174,11 @@ std::string golden_name(size_t i) {
 TEST(ProtoGolden, GridEncodesToTheV1GoldenBytes) {
   Golden g = golden_encoding();
   ASSERT_GE(g.files.size(), 3u) << "expected several batches at 512 bytes";
+  const std::string manifest_path = test::data_dir() + "/golden/grid-v1.0.manifest.json";
+  const std::string manifest_text = g.enc.manifest.dump(1);
   if (std::getenv("VENEER_UPDATE_GOLDEN")) {
     for (size_t i = 0; i < g.files.size(); ++i) write_bytes(golden_name(i), g.files[i]);
+    write_bytes(manifest_path, {manifest_text.begin(), manifest_text.end()});
     GTEST_SKIP() << "golden files rewritten";
   }
   for (size_t i = 0; i < g.files.size(); ++i) {
@@ -184,6 +187,8 @@ TEST(ProtoGolden, GridEncodesToTheV1GoldenBytes) {
     EXPECT_TRUE(want == g.files[i]) << golden_name(i) << " differs from this build's encoding";
   }
   EXPECT_FALSE(test::exists(golden_name(g.files.size()))) << "more golden batches than this build writes";
+  std::vector<uint8_t> manifest = read_bytes(manifest_path);
+  EXPECT_EQ(std::string(manifest.begin(), manifest.end()), manifest_text) << manifest_path;
 }
 
 TEST(ProtoGolden, V1GoldenFilesStillDecodeToTheGrid) {
