@@ -13,9 +13,11 @@
 //   // each frame: model.update(camera, renderer.domElement.height) refines (and coarsens, with
 //   // autoCoarsen) to keep the screen-space error under options.errorPixels
 //
-// Layout on the GPU. The vertex buffers (position, normal, uv, uv1.., color; one vertex per
-// wedge, in wedge order) and the index buffer are allocated once for the full level
-// (manifest.full) and updated in place with addUpdateRange. Splits append triangles of any
+// Layout on the GPU. One interleaved vertex buffer in core::RenderMesh's layout (per wedge, in
+// wedge order: x y z, then the attribute row: every UV set's u v, the normal, the colour; read
+// by three.js as position, uv, uv1.., normal, color InterleavedBufferAttributes) and the index
+// buffer are allocated once for the full level (manifest.full) and updated in place with
+// addUpdateRange (dirty blocks of 64 vertices / indices, merged). Splits append triangles of any
 // material, so the GPU index buffer is cut into one region per material (plus one for triangles
 // without a material); a triangle keeps its slot in its material's region, and geometry.groups
 // holds one group per region: {start: region start, count: 3 * triangles so far}. Triangles are
@@ -839,6 +841,20 @@ export class VeneerModel extends EventTarget {
     this._fetches = new Map();
     this._decodeChain = Promise.resolve();
     this._error = null;
+    this._pending = null;
+    // render state (core::RenderMesh), declared here so the object keeps one shape
+    this.header = null; this.topo = null; this.rec = null; this.materials = null; this.texturesReady = null;
+    this.totalSplits = 0; this.bounds = null; this.geometry = null; this.mesh = null;
+    this.P0 = 0; this.W0 = 0; this.F0 = 0; this.P = 0; this.W = 0; this.F = 0; this.applied = 0;
+    this.stride = 0; this.uvSets = 0; this.hasNormals = false; this.hasColors = false; this.Wcap = 0;
+    this.vtx = null; this.vstride = 0; this.vbuf = null;
+    this.index = null; this.triMat = null; this.triSlot = null; this.posValues = null;
+    this.firstWedge = null; this.nextWedge = null; this.wedgePosition = null;
+    this.undoPos = null; this.undoCB = null; this.undoUB = null; this.undoCorners = null; this.undoAttr = null;
+    this.nUndoC = 0; this.nUndoA = 0;
+    this.regions = 0; this.regionCap = null; this.regionStart = null; this.matCount = null;
+    this.gpuIndex = null; this.gpuIndexAttr = null;
+    this.dVtx = null; this.dIdx = null;
   }
 
   async _get(url, what) {
@@ -928,9 +944,10 @@ export class VeneerModel extends EventTarget {
     this.posValues.set(base.positions);
     for (let w = 0; w < h.W; w++) {
       const p = base.wedgePos[w];
-      this.pos[w * 3] = base.positions[p * 3];
-      this.pos[w * 3 + 1] = base.positions[p * 3 + 1];
-      this.pos[w * 3 + 2] = base.positions[p * 3 + 2];
+      const v = w * this.vstride;
+      this.vtx[v] = base.positions[p * 3];
+      this.vtx[v + 1] = base.positions[p * 3 + 1];
+      this.vtx[v + 2] = base.positions[p * 3 + 2];
       this._writeRow(w, base.rows, w * h.stride);
     }
     for (let w = h.W; w-- > 0;) this._link(w, base.wedgePos[w]);
@@ -971,42 +988,25 @@ export class VeneerModel extends EventTarget {
     this.object = this.mesh;
   }
 
+  // One interleaved vertex buffer, core::RenderMesh's layout: per wedge x y z, then the attribute
+  // row (every UV set's u v, the normal, the colour); three.js reads it through
+  // InterleavedBufferAttributes.
   _allocVertices(Wc) {
-    const old = this.pos ? { pos: this.pos, uv: this.uv, normal: this.normal, color: this.color } : null;
+    const old = this.vtx;
+    this.vstride = 3 + this.stride;
     this.Wcap = Wc;
-    this.pos = new Float32Array(Wc * 3);
-    this.uv = [];
-    for (let s = 0; s < this.uvSets; s++) this.uv.push(new Float32Array(Wc * 2));
-    this.normal = this.hasNormals ? new Float32Array(Wc * 3) : null;
-    this.color = this.hasColors ? new Float32Array(Wc * 4) : null;
-    if (old) {
-      this.pos.set(old.pos.subarray(0, Math.min(old.pos.length, this.pos.length)));
-      this.uv.forEach((a, s) => a.set(old.uv[s]));
-      if (this.normal) this.normal.set(old.normal);
-      if (this.color) this.color.set(old.color);
-    }
+    this.vtx = new Float32Array(Wc * this.vstride);
+    if (old) this.vtx.set(old.subarray(0, Math.min(old.length, this.vtx.length)));
   }
 
   _setAttributes() {
     const g = this.geometry;
-    this.posAttr = new THREE.BufferAttribute(this.pos, 3).setUsage(THREE.DynamicDrawUsage);
-    g.setAttribute('position', this.posAttr);
-    this.rowAttrs = [];
-    this.uv.forEach((a, s) => {
-      const at = new THREE.BufferAttribute(a, 2).setUsage(THREE.DynamicDrawUsage);
-      if (s < 4) g.setAttribute(s === 0 ? 'uv' : 'uv' + s, at);
-      this.rowAttrs.push(at);
-    });
-    if (this.normal) {
-      const at = new THREE.BufferAttribute(this.normal, 3).setUsage(THREE.DynamicDrawUsage);
-      g.setAttribute('normal', at);
-      this.rowAttrs.push(at);
-    }
-    if (this.color) {
-      const at = new THREE.BufferAttribute(this.color, 4).setUsage(THREE.DynamicDrawUsage);
-      g.setAttribute('color', at);
-      this.rowAttrs.push(at);
-    }
+    this.vbuf = new THREE.InterleavedBuffer(this.vtx, this.vstride).setUsage(THREE.DynamicDrawUsage);
+    g.setAttribute('position', new THREE.InterleavedBufferAttribute(this.vbuf, 3, 0));
+    let at = 3;
+    for (let s = 0; s < this.uvSets; s++, at += 2) if (s < 4) g.setAttribute(s === 0 ? 'uv' : 'uv' + s, new THREE.InterleavedBufferAttribute(this.vbuf, 2, at));
+    if (this.hasNormals) { g.setAttribute('normal', new THREE.InterleavedBufferAttribute(this.vbuf, 3, at)); at += 3; }
+    if (this.hasColors) g.setAttribute('color', new THREE.InterleavedBufferAttribute(this.vbuf, 4, at));
   }
 
   _region(mat) { return mat === NONE || mat >= this.regions - 1 ? this.regions - 1 : mat; }
@@ -1055,32 +1055,12 @@ export class VeneerModel extends EventTarget {
   }
 
   _writeRow(w, src, off) {
-    let k = off;
-    for (let s = 0; s < this.uvSets; s++, k += 2) {
-      this.uv[s][w * 2] = src[k];
-      this.uv[s][w * 2 + 1] = src[k + 1];
-    }
-    if (this.normal) {
-      this.normal[w * 3] = src[k]; this.normal[w * 3 + 1] = src[k + 1]; this.normal[w * 3 + 2] = src[k + 2];
-      k += 3;
-    }
-    if (this.color) {
-      this.color[w * 4] = src[k]; this.color[w * 4 + 1] = src[k + 1]; this.color[w * 4 + 2] = src[k + 2]; this.color[w * 4 + 3] = src[k + 3];
-    }
+    const v = this.vtx, at = w * this.vstride + 3, n = this.stride;
+    for (let k = 0; k < n; k++) v[at + k] = src[off + k];
   }
   _readRow(w, dst, off) {
-    let k = off;
-    for (let s = 0; s < this.uvSets; s++, k += 2) {
-      dst[k] = this.uv[s][w * 2];
-      dst[k + 1] = this.uv[s][w * 2 + 1];
-    }
-    if (this.normal) {
-      dst[k] = this.normal[w * 3]; dst[k + 1] = this.normal[w * 3 + 1]; dst[k + 2] = this.normal[w * 3 + 2];
-      k += 3;
-    }
-    if (this.color) {
-      dst[k] = this.color[w * 4]; dst[k + 1] = this.color[w * 4 + 1]; dst[k + 2] = this.color[w * 4 + 2]; dst[k + 3] = this.color[w * 4 + 3];
-    }
+    const v = this.vtx, at = w * this.vstride + 3, n = this.stride;
+    for (let k = 0; k < n; k++) dst[off + k] = v[at + k];
   }
 
   _link(w, p) {
@@ -1096,8 +1076,9 @@ export class VeneerModel extends EventTarget {
     this.nextWedge[at] = this.nextWedge[w];
   }
   _setXyz(w, x, y, z) {
-    this.pos[w * 3] = x; this.pos[w * 3 + 1] = y; this.pos[w * 3 + 2] = z;
-    this._dirty(this.dPos, w);
+    const v = w * this.vstride;
+    this.vtx[v] = x; this.vtx[v + 1] = y; this.vtx[v + 2] = z;
+    this._dirty(this.dVtx, w);
   }
   _movePosition(p, x, y, z) {
     this.posValues[p * 3] = x; this.posValues[p * 3 + 1] = y; this.posValues[p * 3 + 2] = z;
@@ -1114,8 +1095,7 @@ export class VeneerModel extends EventTarget {
   // dirty blocks of 64 elements per buffer, turned into addUpdateRange calls by _flush()
   _dirtyReset() {
     const mk = () => ({ mark: new Uint8Array(0), list: [] });
-    this.dPos = mk();
-    this.dRow = mk();
+    this.dVtx = mk();
     this.dIdx = mk();
   }
   _dirty(d, i) {
@@ -1124,27 +1104,25 @@ export class VeneerModel extends EventTarget {
     if (!d.mark[b]) { d.mark[b] = 1; d.list.push(b); }
   }
   _flush() {
-    const ranges = (d, itemSize, attrs) => {
+    // blocks of 64 items (vertices or indices) -> merged element ranges
+    const ranges = (d, itemSize, buffer) => {
       if (!d.list.length) return;
       d.list.sort((a, b) => a - b);
+      const n = buffer.array.length;
       let i = 0;
       while (i < d.list.length) {
         let j = i;
         while (j + 1 < d.list.length && d.list[j + 1] === d.list[j] + 1) j++;
-        const start = (d.list[i] << BLOCK) * itemSize, count = ((d.list[j] - d.list[i] + 1) << BLOCK) * itemSize;
-        for (const a of attrs) {
-          const s = (start / itemSize) * a.itemSize, c = Math.min((count / itemSize) * a.itemSize, a.array.length - s);
-          if (c > 0) a.addUpdateRange(s, c);
-        }
+        const start = (d.list[i] << BLOCK) * itemSize, count = Math.min(((d.list[j] - d.list[i] + 1) << BLOCK) * itemSize, n - start);
+        if (count > 0) buffer.addUpdateRange(start, count);
         i = j + 1;
       }
       for (const b of d.list) d.mark[b] = 0;
       d.list.length = 0;
-      for (const a of attrs) a.needsUpdate = true;
+      buffer.needsUpdate = true;
     };
-    ranges(this.dPos, 1, [this.posAttr]);
-    ranges(this.dRow, 1, this.rowAttrs);
-    ranges(this.dIdx, 1, [this.gpuIndexAttr]);
+    ranges(this.dVtx, this.vstride, this.vbuf);
+    ranges(this.dIdx, 1, this.gpuIndexAttr);
     this._updateGroups();
   }
 
@@ -1173,72 +1151,142 @@ export class VeneerModel extends EventTarget {
     }
   }
 
-  // Applies decoded split k = this.applied (core::refine for one split).
-  _applySplit() {
-    const R = this.rec, k = this.applied, o = k * 10, off = R.sOff, stride = this.stride;
-    const wb = off[o], we = off[o + 1], tb = off[o + 2], te = off[o + 3], cb = off[o + 4], ce = off[o + 5];
-    const ub = off[o + 6], ue = off[o + 7], mb = off[o + 8], me = off[o + 9];
-    const s = R.sVertex[k];
-    // the checks of split_is_valid
-    const Pa = this.P + 1, Wa = this.W + (we - wb), Fa = this.F + (te - tb);
-    let ok = s < this.P;
-    for (let i = wb; ok && i < we; i++) ok = R.nwPos[i] < Pa;
-    for (let i = tb * 3; ok && i < te * 3; i++) ok = R.ntWedge[i] < Wa;
-    for (let i = cb; ok && i < ce; i++) ok = R.mcCorner[i] < Fa * 3 && R.mcWedge[i] < Wa;
-    for (let i = ub; ok && i < ue; i++) ok = R.upWedge[i] < this.W;
-    for (let i = mb; ok && i < me; i++) ok = R.mvWedge[i] < this.W;
-    if (!ok) throw corrupt(`split ${k} names an index out of range`);
-    const sp = R.sPos, po = k * 6;
-    this.undoPos[k * 3] = this.posValues[s * 3];
-    this.undoPos[k * 3 + 1] = this.posValues[s * 3 + 1];
-    this.undoPos[k * 3 + 2] = this.posValues[s * 3 + 2];
-    this.undoCB[k] = this.nUndoC;
-    this.undoUB[k] = this.nUndoA;
-    this._movePosition(s, sp[po], sp[po + 1], sp[po + 2]);
-    const t = this.P++;
-    const tx = sp[po + 3], ty = sp[po + 4], tz = sp[po + 5];
-    this.posValues[t * 3] = tx; this.posValues[t * 3 + 1] = ty; this.posValues[t * 3 + 2] = tz;
-    this.firstWedge[t] = NONE;
-    for (let i = wb; i < we; i++) {
-      const w = this.W++, p = R.nwPos[i];
-      this.nextWedge[w] = NONE;
-      this._link(w, p);
-      this._setXyz(w, this.posValues[p * 3], this.posValues[p * 3 + 1], this.posValues[p * 3 + 2]);
-      if (stride) { this._writeRow(w, R.nwAttr, i * stride); this._dirty(this.dRow, w); }
-    }
-    for (let i = mb; i < me; i++) {
-      const w = R.mvWedge[i];
-      this._unlink(w);
-      this._link(w, t);
-      this._setXyz(w, tx, ty, tz);
-    }
-    if (ue > ub) {
-      this.undoAttr = grow(this.undoAttr, this.nUndoA + (ue - ub) * stride);
-      for (let i = ub; i < ue; i++) {
-        const w = R.upWedge[i];
-        this._readRow(w, this.undoAttr, this.nUndoA);
-        this.nUndoA += stride;
-        this._writeRow(w, R.upAttr, i * stride);
-        this._dirty(this.dRow, w);
+  // Applies decoded splits [this.applied, k1) (core::refine), in one function over locals: the
+  // client's hot loop. Region capacities and dirty marks are sized first, so nothing reallocates
+  // inside it. A split that names an index out of range throws before it changes anything.
+  _applyRange(k1) {
+    const R = this.rec, off = R.sOff, stride = this.stride;
+    const k0 = this.applied;
+    if (k1 <= k0) return;
+    // per-region triangles this range appends
+    const add = new Array(this.regions).fill(0);
+    for (let i = off[k0 * 10 + 2], e = R.trisBefore(k1); i < e; i++) add[this._region(R.ntMat[i])]++;
+    let relayout = false;
+    for (let m = 0; m < this.regions; m++)
+      if (this.matCount[m] + add[m] > this.regionCap[m]) {
+        this.regionCap[m] = Math.max(this.regionCap[m] * 2, this.matCount[m] + add[m], 256);
+        relayout = true;
       }
-    }
-    for (let i = tb; i < te; i++) {
-      const f = this.F++;
-      this.index[f * 3] = R.ntWedge[i * 3];
-      this.index[f * 3 + 1] = R.ntWedge[i * 3 + 1];
-      this.index[f * 3 + 2] = R.ntWedge[i * 3 + 2];
-      this.triMat[f] = R.ntMat[i];
-      this._placeTriangle(f);
-    }
-    if (ce > cb) {
-      this.undoCorners = grow(this.undoCorners, this.nUndoC + (ce - cb));
-      for (let i = cb; i < ce; i++) {
-        const c = R.mcCorner[i];
-        this.undoCorners[this.nUndoC++] = this.index[c];
-        this._setCorner(c, R.mcWedge[i]);
+    if (relayout) this._layoutIndex({ gpu: this.gpuIndex, start: this.regionStart });
+    const dV = this.dVtx, dI = this.dIdx;
+    dV.mark = grow(dV.mark, (this.Wcap >> BLOCK) + 1);
+    dI.mark = grow(dI.mark, (this.gpuIndex.length >> BLOCK) + 1);
+    const pm = dV.mark, pl = dV.list, im = dI.mark, il = dI.list;
+    this.undoCorners = grow(this.undoCorners, this.nUndoC + (R.sOff[(k1 - 1) * 10 + 5] - off[k0 * 10 + 4]));
+    this.undoAttr = grow(this.undoAttr, this.nUndoA + (R.sOff[(k1 - 1) * 10 + 7] - off[k0 * 10 + 6]) * stride);
+    const vtx = this.vtx, vs = this.vstride, posValues = this.posValues, first = this.firstWedge, next = this.nextWedge, wpos = this.wedgePosition;
+    const index = this.index, triMat = this.triMat, triSlot = this.triSlot, gpu = this.gpuIndex;
+    const regionStart = this.regionStart, matCount = this.matCount, lastRegion = this.regions - 1;
+    const undoPos = this.undoPos, undoCB = this.undoCB, undoUB = this.undoUB, undoCorners = this.undoCorners, undoAttr = this.undoAttr;
+    const sVertex = R.sVertex, sp = R.sPos, nwPos = R.nwPos, nwAttr = R.nwAttr, ntWedge = R.ntWedge, ntMat = R.ntMat;
+    const mcCorner = R.mcCorner, mcWedge = R.mcWedge, upWedge = R.upWedge, upAttr = R.upAttr, mvWedge = R.mvWedge;
+    let P = this.P, W = this.W, F = this.F, nUC = this.nUndoC, nUA = this.nUndoA;
+    const region = (m) => (m >= lastRegion ? lastRegion : m); // NONE (2^32 - 1) lands in the last
+    const setXyz = (w, x, y, z) => {
+      const v = w * vs;
+      vtx[v] = x; vtx[v + 1] = y; vtx[v + 2] = z;
+      const b = w >> BLOCK;
+      if (!pm[b]) { pm[b] = 1; pl.push(b); }
+    };
+    const writeRow = (w, src, o) => { // xyz's block is marked already by setXyz or here
+      const v = w * vs + 3;
+      for (let j = 0; j < stride; j++) vtx[v + j] = src[o + j];
+      const b = w >> BLOCK;
+      if (!pm[b]) { pm[b] = 1; pl.push(b); }
+    };
+    const setGpu = (f, k, w) => {
+      const g = (regionStart[region(triMat[f])] + triSlot[f]) * 3 + k;
+      gpu[g] = w;
+      const b = g >> BLOCK;
+      if (!im[b]) { im[b] = 1; il.push(b); }
+    };
+    try {
+      for (let k = k0; k < k1; k++) {
+        const o = k * 10;
+        const wb = off[o], we = off[o + 1], tb = off[o + 2], te = off[o + 3], cb = off[o + 4], ce = off[o + 5];
+        const ub = off[o + 6], ue = off[o + 7], mb = off[o + 8], me = off[o + 9];
+        const s = sVertex[k];
+        // the checks of split_is_valid
+        const Pa = P + 1, Wa = W + (we - wb), Fa3 = (F + (te - tb)) * 3;
+        let ok = s < P;
+        for (let i = wb; ok && i < we; i++) ok = nwPos[i] < Pa;
+        for (let i = tb * 3; ok && i < te * 3; i++) ok = ntWedge[i] < Wa;
+        for (let i = cb; ok && i < ce; i++) ok = mcCorner[i] < Fa3 && mcWedge[i] < Wa;
+        for (let i = ub; ok && i < ue; i++) ok = upWedge[i] < W;
+        for (let i = mb; ok && i < me; i++) ok = mvWedge[i] < W;
+        if (!ok) throw corrupt(`split ${k} names an index out of range`);
+        const po = k * 6;
+        undoPos[k * 3] = posValues[s * 3];
+        undoPos[k * 3 + 1] = posValues[s * 3 + 1];
+        undoPos[k * 3 + 2] = posValues[s * 3 + 2];
+        undoCB[k] = nUC;
+        undoUB[k] = nUA;
+        // 1. s moves, t appears
+        const sx = sp[po], sy = sp[po + 1], sz = sp[po + 2];
+        posValues[s * 3] = sx; posValues[s * 3 + 1] = sy; posValues[s * 3 + 2] = sz;
+        for (let w = first[s]; w !== NONE; w = next[w]) setXyz(w, sx, sy, sz);
+        const t = P++;
+        const tx = sp[po + 3], ty = sp[po + 4], tz = sp[po + 5];
+        posValues[t * 3] = tx; posValues[t * 3 + 1] = ty; posValues[t * 3 + 2] = tz;
+        first[t] = NONE;
+        // 2. new wedges
+        for (let i = wb; i < we; i++) {
+          const w = W++, p = nwPos[i];
+          next[w] = first[p]; first[p] = w; wpos[w] = p;
+          setXyz(w, posValues[p * 3], posValues[p * 3 + 1], posValues[p * 3 + 2]);
+          if (stride) writeRow(w, nwAttr, i * stride);
+        }
+        // 3. wedge moves
+        for (let i = mb; i < me; i++) {
+          const w = mvWedge[i], p = wpos[w];
+          if (first[p] === w) first[p] = next[w];
+          else {
+            let at = first[p];
+            while (next[at] !== w) at = next[at];
+            next[at] = next[w];
+          }
+          next[w] = first[t]; first[t] = w; wpos[w] = t;
+          setXyz(w, tx, ty, tz);
+        }
+        // 4. wedge updates
+        for (let i = ub; i < ue; i++) {
+          const w = upWedge[i];
+          const v = w * vs + 3;
+          for (let j = 0; j < stride; j++) undoAttr[nUA + j] = vtx[v + j];
+          nUA += stride;
+          writeRow(w, upAttr, i * stride);
+        }
+        // 5. new triangles
+        for (let i = tb; i < te; i++) {
+          const f = F++;
+          const w0 = ntWedge[i * 3], w1 = ntWedge[i * 3 + 1], w2 = ntWedge[i * 3 + 2];
+          index[f * 3] = w0; index[f * 3 + 1] = w1; index[f * 3 + 2] = w2;
+          const mat = ntMat[i];
+          triMat[f] = mat;
+          const m = region(mat);
+          const slot = matCount[m]++;
+          triSlot[f] = slot;
+          const g = (regionStart[m] + slot) * 3;
+          gpu[g] = w0; gpu[g + 1] = w1; gpu[g + 2] = w2;
+          let b = g >> BLOCK;
+          if (!im[b]) { im[b] = 1; il.push(b); }
+          b = (g + 2) >> BLOCK;
+          if (!im[b]) { im[b] = 1; il.push(b); }
+        }
+        // 6. moved corners
+        for (let i = cb; i < ce; i++) {
+          const c = mcCorner[i], w = mcWedge[i];
+          undoCorners[nUC++] = index[c];
+          index[c] = w;
+          const f = (c / 3) | 0;
+          setGpu(f, c - f * 3, w);
+        }
+        this.applied = k + 1;
+        this.P = P; this.W = W; this.F = F; this.nUndoC = nUC; this.nUndoA = nUA;
       }
+    } finally {
+      this.P = P; this.W = W; this.F = F; this.nUndoC = nUC; this.nUndoA = nUA;
     }
-    this.applied++;
   }
 
   // Undoes the last applied split (core::coarsen for one split).
@@ -1256,7 +1304,7 @@ export class VeneerModel extends EventTarget {
     for (let i = ue; i-- > ub;) {
       const w = R.upWedge[i];
       this._writeRow(w, this.undoAttr, uBegin + (i - ub) * stride);
-      this._dirty(this.dRow, w);
+      this._dirty(this.dVtx, w);
     }
     this.nUndoA = uBegin;
     for (let i = me; i-- > mb;) {
@@ -1284,7 +1332,7 @@ export class VeneerModel extends EventTarget {
     k = Math.max(0, Math.min(k, this.rec.splits));
     if (k > this.applied) {
       this._ensureCapacity(k);
-      while (this.applied < k) this._applySplit();
+      this._applyRange(k);
     } else {
       while (this.applied > k) this._undoSplit();
     }
@@ -1429,19 +1477,12 @@ export class VeneerModel extends EventTarget {
   // FNV-1a 32 of the index buffer (u32, wire order) then the vertex buffer interleaved as
   // core::RenderMesh (xyz, then the attribute row; one vertex per wedge), as lod_hash prints.
   hash() {
-    const F = this.F, W = this.W, stride = 3 + this.stride;
-    const idx = new Uint8Array(this.index.buffer, 0, F * 12);
-    const hi = fnv1a32(idx);
-    const v = new Float32Array(W * stride);
-    for (let w = 0; w < W; w++) {
-      v[w * stride] = this.pos[w * 3];
-      v[w * stride + 1] = this.pos[w * 3 + 1];
-      v[w * stride + 2] = this.pos[w * 3 + 2];
-      this._readRow(w, v, w * stride + 3);
-    }
-    const h = fnv1a32(new Uint8Array(v.buffer), hi);
+    const F = this.F, W = this.W;
+    const hi = fnv1a32(new Uint8Array(this.index.buffer, 0, F * 12));
+    const vb = new Uint8Array(this.vtx.buffer, 0, W * this.vstride * 4);
+    const h = fnv1a32(vb, hi);
     const hex = (x) => x.toString(16).padStart(8, '0');
-    return { splits: this.applied, faces: F, wedges: W, hash: hex(h), index: hex(hi), vertex: hex(fnv1a32(new Uint8Array(v.buffer))) };
+    return { splits: this.applied, faces: F, wedges: W, hash: hex(h), index: hex(hi), vertex: hex(fnv1a32(vb)) };
   }
 
   progress() {

@@ -26,13 +26,23 @@ function makeRenderer(canvas, preserve = false) {
   return renderer;
 }
 
+// Lights only by default: an image-based environment (RoomEnvironment through PMREM, ?env=1)
+// looks richer but costs seconds on software WebGL (SwiftShader) before the first frame.
+const useEnvironment = new URLSearchParams(location.search).get('env') === '1';
 function makeScene(renderer) {
   const scene = new THREE.Scene();
   scene.background = new THREE.Color(0xe8e4df);
-  const pmrem = new THREE.PMREMGenerator(renderer);
-  scene.environment = pmrem.fromScene(new RoomEnvironment(), 0.04).texture;
-  pmrem.dispose();
-  const sun = new THREE.DirectionalLight(0xffffff, 1.2);
+  if (useEnvironment) {
+    const pmrem = new THREE.PMREMGenerator(renderer);
+    scene.environment = pmrem.fromScene(new RoomEnvironment(), 0.04).texture;
+    pmrem.dispose();
+  } else {
+    scene.add(new THREE.HemisphereLight(0xfff8f0, 0x8a8178, 2.2));
+    const fill = new THREE.DirectionalLight(0xffffff, 0.8);
+    fill.position.set(-3, 2, -2);
+    scene.add(fill);
+  }
+  const sun = new THREE.DirectionalLight(0xffffff, useEnvironment ? 1.2 : 2.0);
   sun.position.set(2, 4, 3);
   scene.add(sun);
   return scene;
@@ -42,7 +52,7 @@ function makeScene(renderer) {
 function frame(camera, sphere, controls) {
   const r = Math.max(sphere.radius, 1e-3);
   const fov = THREE.MathUtils.degToRad(camera.fov) / 2;
-  const dist = r / Math.sin(Math.min(fov, Math.atan(Math.tan(fov) * camera.aspect))) * 0.9;
+  const dist = r / Math.sin(Math.min(fov, Math.atan(Math.tan(fov) * camera.aspect))) * 1.0;
   const dir = new THREE.Vector3(0.9, 0.55, 1.2).normalize();
   camera.position.copy(sphere.center).addScaledVector(dir, dist);
   camera.near = dist / 100;
@@ -74,6 +84,9 @@ async function thumbnail(id) {
   scene.add(model.object);
   const camera = new THREE.PerspectiveCamera(35, 4 / 3);
   frame(camera, model.bounds.getBoundingSphere(new THREE.Sphere()));
+  camera.updateMatrixWorld();
+  // refined until its error is under a pixel of the thumbnail (usually a few batches)
+  await model.refineTo({ pixels: 1, camera, height: 240 });
   thumbRenderer.render(scene, camera);
   const url = thumbRenderer.domElement.toDataURL('image/png');
   scene.remove(model.object);

@@ -24,9 +24,11 @@ export function buildStore(veneer, store, models) {
 // default 8 threads a page waits seconds for a free one: the tests run with more threads.
 export function serveStore(veneer, store, web, timeout = 30000, threads = 32) {
   return new Promise((resolve, reject) => {
-    const child = spawn(veneer, ['serve', '--store', store, '--web', web, '--port', '0', '--host', '127.0.0.1', '--threads', String(threads), '--quiet'],
-      { stdio: ['ignore', 'pipe', 'pipe'] });
+    const log = process.env.VENEER_SERVE_LOG; // a file for the request log (default: none)
+    const child = spawn(veneer, ['serve', '--store', store, '--web', web, '--port', '0', '--host', '127.0.0.1', '--threads', String(threads),
+      ...(log ? [] : ['--quiet'])], { stdio: ['ignore', 'pipe', 'pipe'] });
     let out = '', err = '';
+    if (log) child.stderr.pipe(fs.createWriteStream(log));
     const timer = setTimeout(() => { child.kill('SIGKILL'); reject(new Error(`veneer serve printed no URL in ${timeout} ms: ${out}${err}`)); }, timeout);
     child.stderr.on('data', (d) => { err += d; });
     child.stdout.on('data', (d) => {

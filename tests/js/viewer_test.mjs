@@ -66,11 +66,20 @@ try {
     const mid = Math.floor(total * 0.37) + 1; // not on a batch boundary
     const ref = Object.fromEntries(lodHash(lodHashTool, e.dir, [0, mid, total]).map((r) => [r.splits, r]));
 
-    await page.goto(`${server.base}/?auto=0#/model/${e.id}`);
-    await page.waitForFunction(() => window.viewer.view && ['base', 'failed'].includes(window.viewer.view.state), null, { timeout: 60000 });
-    const baseInfo = await page.evaluate(() => ({ state: window.viewer.view.state, timing: window.viewer.view.timing,
-      model: window.viewer.model && window.viewer.model.timing,
-      bytes: window.viewer.model && window.viewer.model.bytes, nav: performance.now() }));
+    // twice: the first (cold) visit pays SwiftShader's shader compilation and the server's
+    // compression of three.js; the second is what a returning visitor (or a real GPU) sees
+    let baseInfo;
+    for (const visit of ['cold', 'warm']) {
+      await page.goto(`${server.base}/?auto=0&visit=${visit}#/model/${e.id}`);
+      await page.waitForFunction(() => window.viewer.view && ['base', 'failed'].includes(window.viewer.view.state), null, { timeout: 120000 });
+      baseInfo = await page.evaluate(() => ({ state: window.viewer.view.state, timing: window.viewer.view.timing,
+        model: window.viewer.model && window.viewer.model.timing,
+        bytes: window.viewer.model && window.viewer.model.bytes, nav: performance.now() }));
+      if (baseInfo.state !== 'base') break;
+      console.log(`${name}: ${visit} visit: first render ${baseInfo.timing.firstRender.toFixed(0)} ms after open, ` +
+        `${baseInfo.nav.toFixed(0)} ms after navigation (manifest ${baseInfo.model.manifest.toFixed(0)} ms, ` +
+        `base decoded ${baseInfo.model.base.toFixed(0)} ms, ${baseInfo.bytes} bytes)`);
+    }
     if (baseInfo.state !== 'base') { fail(`${name}: the base did not load: ${errors.join('; ')}`); continue; }
     const t0 = await withTimeout(page.evaluate(async () => {
       const v = window.viewer.view, m = v.model;
@@ -79,9 +88,7 @@ try {
       await v.goTo(m.totalSplits);
       return { h0, full: performance.now() - v.timing.start, refine: performance.now() - t, bytes: m.bytes };
     }), 120000, 'refine to full');
-    console.log(`${name}: first render ${baseInfo.timing.firstRender.toFixed(0)} ms after open (manifest ${baseInfo.model.manifest.toFixed(0)} ms, ` +
-      `base decoded ${baseInfo.model.base.toFixed(0)} ms, ${baseInfo.bytes} bytes), ` +
-      `full level ${t0.full.toFixed(0)} ms after open (fetch+decode+apply ${t0.refine.toFixed(0)} ms, ${t0.bytes} bytes)`);
+    console.log(`${name}: full level ${t0.full.toFixed(0)} ms after open (fetch+decode+apply ${t0.refine.toFixed(0)} ms, ${t0.bytes} bytes)`);
 
     // hashes at several levels, refining and coarsening
     const order = [total, mid, 0, mid, total];
