@@ -179,7 +179,7 @@ class RangeDecoder {
     if (n < 2) return n;
     const hi = 2 | this.bit(model.second, n);
     const lo = this.direct(n - 2);
-    return hi * 2 ** (n - 2) + lo;
+    return n < 32 ? ((hi << (n - 2)) | lo) >>> 0 : hi * 1073741824 + lo;
   }
   sint(model) { // NaN when corrupt
     const z = this.uint(model);

@@ -178,6 +178,22 @@ try {
     if (!(shots.baseVsFull >= Math.max(MIN_RMS_BASE_VS_FULL, MIN_RMS_BASE_VS_FULL_FACTOR * shots.fullVsOriginal)))
       fail(`${name}: the base level looks too much like the full level (RMS ${shots.baseVsFull.toFixed(3)})`);
     await page.screenshot({ path: path.join(out, `${name}_page.png`) });
+
+    // auto mode: refines until the error is under the budget, and further when the camera comes closer
+    await page.goto(`${server.base}/?budget=2#/model/${e.id}`);
+    await page.waitForFunction(() => { const v = window.viewer.view, m = v && v.model;
+      return m && m.rec && !m._pending && m.applied > 0 && (m.applied === m.totalSplits || m.errorPixels(v.camera, v.renderer.domElement.height) <= 2); },
+    null, { timeout: 60000 });
+    const far = await page.evaluate(() => { const v = window.viewer.view, m = v.model;
+      return { splits: m.applied, px: m.errorPixels(v.camera, v.renderer.domElement.height) }; });
+    await page.evaluate(() => { const v = window.viewer.view; v.camera.position.lerp(v.controls.target, 0.6); });
+    await page.waitForFunction((k) => { const v = window.viewer.view, m = v.model;
+      return !m._pending && (m.applied === m.totalSplits || (m.applied > k && m.errorPixels(v.camera, v.renderer.domElement.height) <= 2)); },
+    far.splits, { timeout: 60000 });
+    const near = await page.evaluate(() => { const v = window.viewer.view, m = v.model;
+      return { splits: m.applied, px: m.errorPixels(v.camera, v.renderer.domElement.height), total: m.totalSplits }; });
+    console.log(`${name}: auto (2 px): ${far.splits} splits at ${far.px.toFixed(2)} px; closer: ${near.splits} / ${near.total} splits at ${near.px.toFixed(2)} px`);
+    if (!(near.splits > far.splits || near.splits === near.total)) fail(`${name}: auto mode did not refine when the camera came closer`);
   }
   if (errors.length) fail(`console errors: ${errors.join('; ')}`);
 } catch (e) {
