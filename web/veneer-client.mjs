@@ -381,7 +381,9 @@ class Topology {
     this.stamp = 0;
     // the split being decoded
     this.sd = { s: 0, qs: [0, 0, 0], qt: [0, 0, 0], error: 0, wedgePos: [], wedgeAttr: [], tris: [], triMat: [], triPart: [],
-      moves: [], updWedge: [], updAttr: [], corners: [] };
+      moves: [], updWedge: [], updAttr: [], corners: [], lists: null };
+    const sd = this.sd;
+    sd.lists = [sd.wedgePos, sd.wedgeAttr, sd.tris, sd.triMat, sd.triPart, sd.moves, sd.updWedge, sd.updAttr, sd.corners];
   }
 
   addCand(w) {
@@ -397,8 +399,16 @@ class Topology {
       this.markArr = grow(this.markArr, need + (need >> 1) + 16);
       this.slot = grow(this.slot, this.markArr.length);
     }
-    const C = this.posCorners[s].slice().sort((a, b) => a - b);
-    this.corners = C;
+    // C: the corners at s, ascending (insertion sort: a position has a handful)
+    const src = this.posCorners[s], C = this.corners;
+    C.length = 0;
+    for (let i = 0; i < src.length; i++) {
+      const c = src[i];
+      let j = C.length;
+      C.push(c);
+      while (j > 0 && C[j - 1] > c) { C[j] = C[j - 1]; j--; }
+      C[j] = c;
+    }
     this.cands.length = 0;
     for (let j = 0; j < nNew; j++) this.addCand(firstNew + j);
     const cw = this.cornerWedge;
@@ -421,8 +431,7 @@ class Topology {
   // Decodes one split into this.sd (FORMAT.md 4.3); returns '' or what is wrong.
   decodeSplit(d, m) {
     const stride = this.stride, P = this.P, W = this.W, F = this.F, sd = this.sd;
-    sd.wedgePos.length = 0; sd.wedgeAttr.length = 0; sd.tris.length = 0; sd.triMat.length = 0; sd.triPart.length = 0;
-    sd.moves.length = 0; sd.updWedge.length = 0; sd.updAttr.length = 0; sd.corners.length = 0;
+    for (const a of sd.lists) if (a.length) a.length = 0;
     const s = d.uniform(P);
     if (s < 0) return 'split vertex out of range';
     sd.s = s;
@@ -843,7 +852,7 @@ export class VeneerModel extends EventTarget {
     this._error = null;
     this._pending = null;
     // render state (core::RenderMesh), declared here so the object keeps one shape
-    this.header = null; this.topo = null; this.rec = null; this.materials = null; this.texturesReady = null;
+    this.header = null; this.baseMesh = null; this.topo = null; this.rec = null; this.materials = null; this.texturesReady = null;
     this.totalSplits = 0; this.bounds = null; this.geometry = null; this.mesh = null;
     this.P0 = 0; this.W0 = 0; this.F0 = 0; this.P = 0; this.W = 0; this.F = 0; this.applied = 0;
     this.stride = 0; this.uvSets = 0; this.hasNormals = false; this.hasColors = false; this.Wcap = 0;
@@ -882,6 +891,7 @@ export class VeneerModel extends EventTarget {
     const dm = await this._dracoDecode(h.draco);
     const base = finishBase(bytes, h, dm);
     this.header = h;
+    this.baseMesh = base;
     this.topo = new Topology(h, base);
     this.rec = new Record(h.stride);
     this._buildRender(h, base);

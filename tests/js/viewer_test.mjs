@@ -123,6 +123,20 @@ try {
       attempt('bad magic', bad);
       const big = b0.slice(); new DataView(big.buffer).setUint32(24, 999999, true);
       attempt('wrong counts', big);
+      // payload bytes flipped at random: a VeneerError or a clean decode, never another exception
+      const { internal } = await import('/web/veneer-client.mjs');
+      let refused = 0, decoded = 0, seed = 12345;
+      const rand = () => ((seed = (Math.imul(seed, 1103515245) + 12345) >>> 0) / 4294967296);
+      for (let i = 0; i < 300; i++) {
+        const bytes = b0.slice();
+        for (let f = 0; f < 1 + (i % 3); f++) bytes[32 + Math.floor(rand() * (bytes.length - 32))] ^= 1 + Math.floor(rand() * 255);
+        const topo = new internal.Topology(m.header, m.baseMesh), rec = new internal.Record(m.header.stride);
+        try { internal.decodeBatch(bytes, topo, rec); decoded++; } catch (err) {
+          if (err.name !== 'VeneerError') { out.push(`flipped bytes: ${err.name}: ${err.message}`); break; }
+          refused++;
+        }
+      }
+      out.push(`VeneerError for ${refused} of 300 batches with flipped payload bytes (${decoded} decoded to other splits)`);
       m.dispose();
       return out;
     }, e.id);
