@@ -36,7 +36,7 @@ int run_serve(int argc, char** argv) {
                  "  --port P          port (default 8080; 0 picks a free one and prints it)\n"
                  "  --token-file F    bearer token (first line of F) required for uploads and deletes\n"
                  "                    (or the environment variable VENEER_TOKEN; never logged)\n"
-                 "  --threads N       HTTP worker threads (default 8)\n"
+                 "  --threads N       HTTP worker threads (default 32; each open keep-alive connection holds one)\n"
                  "  --workers N       parallel builds (default 1)\n"
                  "  --queue N         queued builds before uploads get 503 (default 16)\n"
                  "  --max-upload S    largest upload, e.g. 512MB (default), 2GB\n"
@@ -53,7 +53,7 @@ int run_serve(int argc, char** argv) {
   server::ServiceOptions o;
   o.store = args.get_or("store", "");
   o.host = args.get_or("host", "127.0.0.1");
-  auto port = args.number("port", 8080), threads = args.number("threads", 8), workers = args.number("workers", 1),
+  auto port = args.number("port", 8080), threads = args.number("threads", 32), workers = args.number("workers", 1),
        queue = args.number("queue", 16);
   if (!port || !threads || !workers || !queue) return 2;
   if (*port < 0 || *port > 65535 || *threads < 1 || *threads > 1024 || *workers < 1 || *workers > 64 || *queue < 0) {

@@ -12,4 +12,4 @@ add_library(veneer_server STATIC
 )
 target_link_libraries(veneer_server
   PUBLIC veneer_proto veneer_core PkgConfig::HTTPLIB Threads::Threads
-  PRIVATE veneer_warnings)
+  PRIVATE veneer_warnings ZLIB::ZLIB)   # zlib: the viewer files, gzipped once

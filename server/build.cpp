@@ -263,6 +263,8 @@ size_t BuildQueue::running() const {
 }
 
 void BuildQueue::stop() {
+  // serialized: two threads joining the same worker is undefined (it hung a SIGTERM'd server)
+  std::lock_guard<std::mutex> once(stop_mu_);
   {
     std::lock_guard<std::mutex> lock(mu_);
     stopping_ = true;

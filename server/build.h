@@ -103,6 +103,7 @@ class BuildQueue {
   size_t running_ = 0;
   bool stopping_ = false;
   std::vector<std::thread> threads_;
+  std::mutex stop_mu_;  // stop() may be called from the signal thread and main at once
   std::atomic<uint64_t> failed_{0}, completed_{0};
   std::function<void(const std::string&, const Status&, double)> finished_;
 };

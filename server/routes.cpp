@@ -28,6 +28,11 @@
 #include <cstring>
 #include <ctime>
 #include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+
+#include <zlib.h>
 
 #include "core/io/import.h"
 #include "server/hash.h"
@@ -661,6 +666,42 @@ bool safe_web_path(const std::string& rel) {
   return true;
 }
 
+// Viewer files gzip-compressed once per content (httplib would brotli them at its highest
+// quality on every request: seconds for three.js).
+struct WebGzipCache {
+  std::mutex mu;
+  std::map<std::string, std::shared_ptr<const std::string>> by_etag;
+};
+WebGzipCache& web_gzip_cache() {
+  static WebGzipCache c;
+  return c;
+}
+
+std::shared_ptr<const std::string> gzip_once(const std::string& etag, const std::vector<uint8_t>& bytes) {
+  WebGzipCache& c = web_gzip_cache();
+  {
+    std::lock_guard<std::mutex> lock(c.mu);
+    auto it = c.by_etag.find(etag);
+    if (it != c.by_etag.end()) return it->second;
+  }
+  std::string out(compressBound(uLong(bytes.size())) + 64, '\0');
+  z_stream zs{};
+  if (deflateInit2(&zs, 6, Z_DEFLATED, 31, 8, Z_DEFAULT_STRATEGY) != Z_OK) return nullptr;  // 31: gzip wrapper
+  zs.next_in = const_cast<Bytef*>(bytes.data());
+  zs.avail_in = uInt(bytes.size());
+  zs.next_out = reinterpret_cast<Bytef*>(out.data());
+  zs.avail_out = uInt(out.size());
+  int r = deflate(&zs, Z_FINISH);
+  out.resize(zs.total_out);
+  deflateEnd(&zs);
+  if (r != Z_STREAM_END) return nullptr;
+  auto shared = std::make_shared<const std::string>(std::move(out));
+  std::lock_guard<std::mutex> lock(c.mu);
+  if (c.by_etag.size() > 256) c.by_etag.clear();
+  c.by_etag[etag] = shared;
+  return shared;
+}
+
 void serve_web(Service::Impl& ctx, const Request& req, Response& res, const std::string& rel) {
   if (ctx.options.web_dir.empty()) return fail(res, 404, "not_found", "no web viewer configured (--web DIR)");
   if (!safe_web_path(rel)) return fail(res, 400, "bad_request", "bad path");
@@ -668,7 +709,26 @@ void serve_web(Service::Impl& ctx, const Request& req, Response& res, const std:
   auto bytes = read_whole_file(path);
   if (!bytes.is_ok()) return fail(res, 404, "not_found", "no such file: " + rel);
   std::string etag = "\"" + hash_hex(bytes->data(), bytes->size()) + "\"";
-  send_bytes(req, res, etag, std::move(*bytes), mime_type(rel), "no-cache");
+  const std::string type = mime_type(rel);
+  const bool text = type.rfind("text/", 0) == 0 || type == "application/json" || type == "image/svg+xml";
+  if (text && bytes->size() > 1024 && req.get_header_value("Accept-Encoding").find("gzip") != std::string::npos &&
+      !req.has_header("Range")) {
+    res.set_header("ETag", etag);
+    res.set_header("Cache-Control", "no-cache");
+    res.set_header("Vary", "Accept-Encoding");
+    if (etag_matches(req, etag)) {
+      res.status = 304;
+      return;
+    }
+    if (auto gz = gzip_once(etag, *bytes)) {
+      res.set_header("Content-Encoding", "gzip");
+      // a parameterized type, so httplib does not compress the gzip again
+      const std::string typed = type.find(';') == std::string::npos ? type + "; charset=utf-8" : type;
+      res.set_content(gz->data(), gz->size(), typed.c_str());
+      return;
+    }
+  }
+  send_bytes(req, res, etag, std::move(*bytes), type, "no-cache");
 }
 
 }  // namespace

@@ -50,8 +50,11 @@ Result<std::unique_ptr<Service>> Service::create(const ServiceOptions& options) 
   svr.set_tcp_nodelay(true);
   svr.set_keep_alive_max_count(100000);
   svr.set_keep_alive_timeout(5);
-  svr.set_read_timeout(30, 0);
-  svr.set_write_timeout(30, 0);
+  // per-read and per-write inactivity limits: a client that sends or takes nothing for this long
+  // gives its worker back (httplib holds one thread per connection; put a buffering proxy in
+  // front when many slow clients are expected)
+  svr.set_read_timeout(5, 0);
+  svr.set_write_timeout(10, 0);
   svr.set_payload_max_length(options.max_upload);
   const size_t threads = std::max<size_t>(1, options.threads);
   svr.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };

@@ -7,7 +7,7 @@
 // builds back to "queued" on disk so they resume at the next start.
 //
 // Tuning applied to httplib (its defaults stall keep-alive clients): TCP_NODELAY, keep-alive
-// max count 100000 with a 5 s idle timeout, a thread pool of `threads` workers, 30 s read and
+// max count 100000 with a 5 s idle timeout, a thread pool of `threads` workers, 5 s read and 10 s
 // write timeouts, payload limit = max_upload (413 beyond it).
 #pragma once
 
@@ -27,7 +27,7 @@ struct ServiceOptions {
   std::string host = "127.0.0.1";
   int port = 8080;                   // 0: any free port
   std::string token;                 // bearer token for writes; empty: writes open
-  size_t threads = 8;                // HTTP worker threads
+  size_t threads = 32;               // HTTP worker threads (each open keep-alive connection holds one)
   size_t max_upload = size_t(512) << 20;
   std::vector<std::string> cors;     // allowed origins; "*" for any
   std::string web_dir;               // static viewer files ("" to serve none)

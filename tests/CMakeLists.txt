@@ -42,6 +42,7 @@ add_executable(server_tests
   server/store_test.cpp
   server/http_test.cpp
   server/bad_uploads_test.cpp
+  server/fault_test.cpp
 )
 target_link_libraries(server_tests PRIVATE veneer_server veneer_test_support veneer_warnings GTest::gtest_main)
 target_compile_definitions(server_tests PRIVATE VENEER_CLI="$<TARGET_FILE:veneer>")  # kill -9 test
