@@ -85,6 +85,16 @@ TEST(Proto, DecodedBatchesRebuildEveryPrefixExactlyAsCoreDoesOnTheQuantizedRecor
       EXPECT_EQ(client.indices.size() / 3, size_t(enc->manifest["batches"][k]["faces"]));
     }
     EXPECT_EQ(st->pm.splits.size(), qpm.splits.size());
+    {  // the manifest's bounds hold the full level
+      core::Bounds want = core::bounding_box(core::to_mesh(client, st->pm));
+      float extent = 0;
+      for (int d = 0; d < 3; ++d) {
+        EXPECT_LE(float(enc->manifest["bounds"]["min"][d]), want.min[size_t(d)]);
+        EXPECT_GE(float(enc->manifest["bounds"]["max"][d]), want.max[size_t(d)]);
+        extent = std::max(extent, float(enc->manifest["bounds"]["max"][d]) - float(enc->manifest["bounds"]["min"][d]));
+      }
+      EXPECT_GT(extent, 0.0f) << "empty bounds";
+    }
     size_t batch_bytes = 0;
     for (const auto& b : enc->batches) batch_bytes += b.size();
     std::printf("%-60s faces %7zu base %6zu B, %zu batches %8zu B, %.1f bits/split\n", name.c_str(), a.mesh.triangle_count(),
