@@ -85,6 +85,12 @@ add_test(NAME web_viewer_refines_in_chromium
     -P ${CMAKE_CURRENT_SOURCE_DIR}/viewer_test.cmake)
 set_tests_properties(web_viewer_refines_in_chromium PROPERTIES TIMEOUT 600)
 
+string(MD5 unprivileged_tag "${CMAKE_CURRENT_BINARY_DIR}")  # a /tmp folder every user can reach
+add_test(NAME runs_as_an_unprivileged_user
+  COMMAND ${CMAKE_COMMAND} -DVENEER=$<TARGET_FILE:veneer> -DOUT=/tmp/veneer-unprivileged-${unprivileged_tag}
+    -DMODEL=${CMAKE_CURRENT_SOURCE_DIR}/data/models/painted_wooden_stool/painted_wooden_stool_1k.gltf
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/unprivileged.cmake)
+
 add_test(NAME report_writes_table_contact_sheet_and_plot
   COMMAND ${CMAKE_COMMAND} -DVENEER=$<TARGET_FILE:veneer> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/output/report
     -DMODEL=${CMAKE_CURRENT_SOURCE_DIR}/data/models/painted_wooden_stool/painted_wooden_stool_1k.gltf
