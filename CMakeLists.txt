@@ -51,11 +51,12 @@ include_directories(${PROJECT_SOURCE_DIR})
 
 add_subdirectory(core)
 add_subdirectory(proto)
+add_subdirectory(server)
 if(VENEER_FUZZ)
   add_subdirectory(proto/fuzz)
+  add_subdirectory(tests/fuzz)
   return()
 endif()
-add_subdirectory(server)
 add_subdirectory(cli)
 
 if(VENEER_BUILD_TESTS)

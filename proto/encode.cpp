@@ -176,6 +176,22 @@ BatchStats measure_batches(const core::ProgressiveMesh& qpm, const Quantization&
 
 namespace {
 
+// j[key] for a const json is undefined when the key is missing: read untrusted objects with this
+const json& field(const json& j, const char* key) {
+  static const json null_json;
+  if (!j.is_object()) return null_json;
+  auto it = j.find(key);
+  return it == j.end() ? null_json : *it;
+}
+std::string string_or(const json& j, const char* key, const std::string& fallback) {
+  const json& v = field(j, key);
+  return v.is_string() ? v.get<std::string>() : fallback;
+}
+int int_or(const json& j, const char* key, int fallback) {
+  const json& v = field(j, key);
+  return v.is_number_integer() && v.get<int64_t>() >= -1 && v.get<int64_t>() < (int64_t(1) << 30) ? int(v.get<int64_t>()) : fallback;
+}
+
 bool is_uint(const json& j, const char* key) {
   return j.contains(key) && j[key].is_number_integer() && (j[key].is_number_unsigned() || j[key].get<int64_t>() >= 0);
 }
@@ -198,22 +214,22 @@ Status validate_manifest(const json& m) {
   if (!m.contains("id") || !m["id"].is_string()) return corrupt("manifest has no id");
   if (!is_num(m, "diagonal")) return corrupt("manifest has no diagonal");
   const json* base = m.contains("base") ? &m["base"] : nullptr;
-  if (!base || !base->is_object() || !safe_url((*base)["url"]) || !is_uint(*base, "bytes") || !is_uint(*base, "faces") ||
-      !is_uint(*base, "wedges") || !is_num(*base, "error") || !(*base)["hash"].is_string())
+  if (!base || !base->is_object() || !safe_url(field(*base, "url")) || !is_uint(*base, "bytes") || !is_uint(*base, "faces") ||
+      !is_uint(*base, "wedges") || !is_num(*base, "error") || !field(*base, "hash").is_string())
     return corrupt("manifest base entry is missing fields");
   if (!m.contains("batches") || !m["batches"].is_array()) return corrupt("manifest has no batch list");
   uint64_t next = 0;
   for (size_t k = 0; k < m["batches"].size(); ++k) {
     const json& b = m["batches"][k];
-    if (!b.is_object() || !safe_url(b["url"]) || !is_uint(b, "first_split") || !is_uint(b, "splits") || !is_uint(b, "faces") ||
-        !is_uint(b, "wedges") || !is_uint(b, "bytes") || !is_num(b, "error") || !b["hash"].is_string())
+    if (!b.is_object() || !safe_url(field(b, "url")) || !is_uint(b, "first_split") || !is_uint(b, "splits") || !is_uint(b, "faces") ||
+        !is_uint(b, "wedges") || !is_uint(b, "bytes") || !is_num(b, "error") || !field(b, "hash").is_string())
       return corrupt("manifest batch " + std::to_string(k) + " is missing fields");
     if (b["first_split"].get<uint64_t>() != next) return corrupt("manifest batch " + std::to_string(k) + " does not follow the previous one");
     next += b["splits"].get<uint64_t>();
   }
   if (!m.contains("levels") || !m["levels"].is_array()) return corrupt("manifest has no level table");
   for (const json& l : m["levels"])
-    if (!l.is_object() || !l["name"].is_string() || !is_uint(l, "splits") || !is_uint(l, "faces") ||
+    if (!l.is_object() || !field(l, "name").is_string() || !is_uint(l, "splits") || !is_uint(l, "faces") ||
         l["splits"].get<uint64_t>() > next)
       return corrupt("manifest level entry is invalid");
   if (!m.contains("gltf") || !m["gltf"].is_object()) return corrupt("manifest has no materials section");
@@ -221,7 +237,7 @@ Status validate_manifest(const json& m) {
   for (const char* key : {"materials", "textures", "samplers", "images"})
     if (!g.contains(key) || !g[key].is_array()) return corrupt(std::string("manifest gltf.") + key + " is not an array");
   for (const json& im : g["images"])
-    if (!im.is_object() || !safe_url(im["uri"]) || !im["mimeType"].is_string()) return corrupt("manifest image entry is invalid");
+    if (!im.is_object() || !safe_url(field(im, "uri")) || !field(im, "mimeType").is_string()) return corrupt("manifest image entry is invalid");
   if (!m.contains("parts") || !m["parts"].is_array()) return corrupt("manifest has no parts");
   return Status::ok();
 }
@@ -235,7 +251,7 @@ Result<core::Asset> asset_shell(const json& m) {
   a.samplers = g["samplers"];
   for (const json& im : g["images"]) {
     core::Image i;
-    i.name = im.value("name", "");
+    i.name = string_or(im, "name", "");
     i.mime_type = im["mimeType"].get<std::string>();
     i.uri = im["uri"].get<std::string>();
     a.images.push_back(std::move(i));
@@ -251,10 +267,10 @@ Result<core::Asset> asset_shell(const json& m) {
   for (const json& p : m["parts"]) {
     core::Part part;
     if (!p.is_object()) return corrupt("manifest part entry is invalid");
-    part.name = p.value("name", "");
-    part.node = p.value("node", -1);
-    part.mesh = p.value("mesh", -1);
-    part.primitive = p.value("primitive", -1);
+    part.name = string_or(p, "name", "");
+    part.node = int_or(p, "node", -1);
+    part.mesh = int_or(p, "mesh", -1);
+    part.primitive = int_or(p, "primitive", -1);
     if (p.contains("extensions") && p["extensions"].is_object() && !p["extensions"].empty()) part.extensions = p["extensions"];
     a.parts.push_back(std::move(part));
   }

@@ -335,3 +335,35 @@ TEST(ProtoRejects, BitFlippedBatchesNeverCrashAndLeaveValidMeshes) {
 
 }  // namespace
 }  // namespace veneer
+
+namespace veneer {
+namespace {
+
+// Inputs the fuzzers once crashed on, kept as regressions (tests/data/fuzz-regressions).
+TEST(FuzzRegressions, ManifestsWithMissingKeysAreRefusedNotReadPastTheirEnd) {
+  std::vector<uint8_t> bytes = read_bytes(test::data_dir() + "/fuzz-regressions/manifest-missing-key.json");
+  ASSERT_FALSE(bytes.empty());
+  nlohmann::json j = nlohmann::json::parse(bytes.begin(), bytes.end(), nullptr, false);
+  if (!j.is_discarded()) {
+    Status s = proto::validate_manifest(j);
+    if (s.is_ok()) {
+      EXPECT_TRUE(proto::asset_shell(j).is_ok());
+    }
+  }
+  // each required key removed in turn from a real manifest: refused, never undefined behaviour
+  Golden g = golden_encoding();
+  const std::pair<const char*, const char*> keys[] = {{"/base", "url"},      {"/base", "hash"},     {"/batches/0", "url"},
+                                                      {"/batches/0", "hash"}, {"/levels/0", "name"}, {"/format", "major"}};
+  for (const auto& [parent, key] : keys) {
+    nlohmann::json m = g.enc.manifest;
+    m[nlohmann::json::json_pointer(parent)].erase(key);
+    const std::string path = std::string(parent) + "/" + key;
+    EXPECT_FALSE(proto::validate_manifest(m).is_ok()) << path;
+  }
+  nlohmann::json m = g.enc.manifest;
+  m["parts"][0]["node"] = "not a number";  // wrong types fall back instead of throwing
+  EXPECT_TRUE(proto::asset_shell(m).is_ok());
+}
+
+}  // namespace
+}  // namespace veneer

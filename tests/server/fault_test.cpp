@@ -97,7 +97,8 @@ std::map<std::string, std::string> snapshot(httplib::Client& c, const std::strin
 void expect_consistent(httplib::Client& c) {
   auto list = c.Get("/v1/models?per_page=1000");
   ASSERT_TRUE(list && list->status == 200);
-  for (const auto& m : json::parse(list->body)["models"]) {
+  const json models = json::parse(list->body)["models"];  // not a temporary: the loop outlives the statement
+  for (const auto& m : models) {
     std::string id = m["id"];
     auto files = snapshot(c, id);
     ASSERT_FALSE(files.empty()) << "listed but no manifest: " << id;

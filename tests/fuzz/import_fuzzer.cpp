@@ -1,0 +1,23 @@
+// libFuzzer target: the upload importer (GLB, glTF, OBJ, zip) on arbitrary bytes, as the server
+// reads uploads (no external files). Seeds: tests/data/models and the bad-input corpus.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "core/io/import.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  std::vector<uint8_t> bytes(data, data + size);
+  veneer::core::ImportOptions o;
+  o.allow_external_files = false;
+  o.max_bytes = 64u << 20;
+  auto a = veneer::core::import_memory(bytes, veneer::core::FileFormat::kUnknown, o);
+  if (!a.is_ok()) return 0;
+  const auto& m = a->mesh;
+  for (const auto& t : m.triangles)
+    for (uint32_t w : t)
+      if (w >= m.wedge_count()) __builtin_trap();  // an accepted asset must be consistent
+  for (uint32_t p : m.wedge_position)
+    if (p >= m.position_count()) __builtin_trap();
+  return 0;
+}
