@@ -39,6 +39,18 @@ Asset without_mesh(const Asset& a) {
   return out;
 }
 
+Bounds point_bounds(const std::vector<Vec3>& points) {
+  Bounds b;
+  if (points.empty()) return b;
+  b.min = b.max = points[0];
+  for (const Vec3& p : points)
+    for (int k = 0; k < 3; ++k) {
+      b.min[k] = std::min(b.min[k], p[k]);
+      b.max[k] = std::max(b.max[k], p[k]);
+    }
+  return b;
+}
+
 Bounds bounding_box(const Mesh& mesh) {
   Bounds b;
   if (mesh.positions.empty()) return b;

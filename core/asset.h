@@ -102,7 +102,8 @@ struct Bounds {
   Vec3 center() const;
 };
 
-Bounds bounding_box(const Mesh& mesh);
+Bounds bounding_box(const Mesh& mesh);  // of the positions a triangle uses
+Bounds point_bounds(const std::vector<Vec3>& points);  // of every point
 
 // A copy of everything in `asset` but its mesh (left empty): for results that carry a new mesh
 // with the input's materials, textures and parts, without copying the input mesh first.

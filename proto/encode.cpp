@@ -109,17 +109,9 @@ Result<Encoded> encode(const core::ProgressiveMesh& pm, const EncodeOptions& o) 
   for (const core::Part& p : pm.base.parts)
     parts.push_back({{"name", p.name}, {"node", p.node}, {"mesh", p.mesh}, {"primitive", p.primitive},
                      {"extensions", p.extensions.is_null() ? json::object() : p.extensions}});
-  core::Bounds bb;  // of every position the full level has (base positions move, so all of them)
-  bool first_point = true;
-  auto grow = [&](const core::Vec3& p) {
-    for (int d = 0; d < 3; ++d) {
-      bb.min[size_t(d)] = first_point ? p[size_t(d)] : std::min(bb.min[size_t(d)], p[size_t(d)]);
-      bb.max[size_t(d)] = first_point ? p[size_t(d)] : std::max(bb.max[size_t(d)], p[size_t(d)]);
-    }
-    first_point = false;
-  };
-  for (const auto& p : qpm.base.mesh.positions) grow(p);
-  for (const auto& s : qpm.splits) grow(s.vertex_position), grow(s.new_position);
+  std::vector<core::Vec3> points = qpm.base.mesh.positions;  // every place a position takes
+  for (const auto& s : qpm.splits) points.push_back(s.vertex_position), points.push_back(s.new_position);
+  const core::Bounds bb = core::point_bounds(points);
   json quant = {{"position", grid_json(q.position)}, {"uv", json::array()}};
   for (const Grid& g : q.uv) quant["uv"].push_back(grid_json(g));
   if (q.normal.bits) quant["normal"] = grid_json(q.normal);

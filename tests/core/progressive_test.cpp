@@ -23,13 +23,7 @@ std::vector<std::pair<std::string, Asset>> inputs() {
   Asset cube = test::make_cube();
   core::weld(cube.mesh, 0);
   out.push_back({"cube", cube});
-  // a bumpy grid with a second material on one half
-  Asset bumpy = test::make_grid(16);
-  bumpy.materials.push_back(bumpy.materials[0]);
-  for (size_t t = 0; t < bumpy.mesh.triangle_count(); ++t)
-    if (t % 32 < 16) bumpy.mesh.triangle_material[t] = 1;
-  for (auto& p : bumpy.mesh.positions) p[2] = 0.05f * std::sin(9 * p[0]) * std::cos(7 * p[1]);
-  out.push_back({"bumpy", bumpy});
+  out.push_back({"bumpy", test::make_bumpy_grid(16)});  // a second material on every other strip
   for (const char* rel : {"models/sofa_03/sofa_03_1k.gltf", "models/painted_wooden_stool/painted_wooden_stool_1k.gltf"}) {
     auto a = core::import_file(test::data_dir() + "/" + rel);
     if (a.is_ok()) out.push_back({rel, std::move(a).value()});

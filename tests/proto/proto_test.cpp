@@ -20,12 +20,7 @@ using core::Asset;
 std::vector<std::pair<std::string, Asset>> inputs(bool shared) {
   std::vector<std::pair<std::string, Asset>> out;
   out.push_back({"grid", test::make_grid(12)});
-  Asset bumpy = test::make_grid(16);
-  bumpy.materials.push_back(bumpy.materials[0]);
-  for (size_t t = 0; t < bumpy.mesh.triangle_count(); ++t)
-    if (t % 32 < 16) bumpy.mesh.triangle_material[t] = 1;
-  for (auto& p : bumpy.mesh.positions) p[2] = 0.05f * std::sin(9 * p[0]) * std::cos(7 * p[1]);
-  out.push_back({"bumpy", bumpy});
+  out.push_back({"bumpy", test::make_bumpy_grid(16)});  // a second material on every other strip
   for (const char* rel : {"models/painted_wooden_stool/painted_wooden_stool_1k.gltf", "models/spot/spot_triangulated.obj"}) {
     auto a = core::import_file(test::data_dir() + "/" + rel);
     EXPECT_TRUE(a.is_ok()) << rel;

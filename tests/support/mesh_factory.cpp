@@ -163,7 +163,18 @@ std::vector<std::vector<uint32_t>> canonical_triangles(const core::Mesh& m) {
 
 #include <zlib.h>
 
+#include <cmath>
+
 namespace veneer::test {
+
+core::Asset make_bumpy_grid(int n) {
+  core::Asset a = make_grid(n);
+  a.materials.push_back(a.materials[0]);
+  for (size_t t = 0; t < a.mesh.triangle_count(); ++t)
+    if (t % 32 < 16) a.mesh.triangle_material[t] = 1;
+  for (auto& p : a.mesh.positions) p[2] = 0.05f * std::sin(9 * p[0]) * std::cos(7 * p[1]);
+  return a;
+}
 
 std::vector<uint8_t> make_zip(const std::vector<std::pair<std::string, std::vector<uint8_t>>>& entries, bool use_deflate,
                               uint32_t claimed_size) {

@@ -33,6 +33,9 @@ std::vector<std::vector<uint32_t>> canonical_triangles(const core::Mesh& mesh);
 }  // namespace veneer::test
 
 namespace veneer::test {
+// make_grid(n) bent into a bumpy surface, with a second material on every other strip.
+core::Asset make_bumpy_grid(int n);
+
 // A zip archive of (name, bytes) entries, deflated (or stored when deflate is false); for the
 // zip upload tests. `claimed_size`, when non-zero, overrides the uncompressed size written in
 // the headers (a lying archive).
