@@ -188,16 +188,6 @@ void apply(Topology& t, const SplitData& sd) {
 
 // ---- record -> SplitData ----
 
-void quantize_row(const Quantization& q, const float* row, int32_t* out) {
-  size_t k = 0;
-  for (const Grid& g : q.uv)
-    for (int d = 0; d < 2; ++d, ++k) out[k] = g.quantize(row[k], d);
-  if (q.normal.bits)
-    for (int d = 0; d < 3; ++d, ++k) out[k] = q.normal.quantize(row[k], d);
-  if (q.color.bits)
-    for (int d = 0; d < 4; ++d, ++k) out[k] = q.color.quantize(row[k], d);
-}
-
 void from_record(const core::ProgressiveMesh& pm, const Quantization& q, const Topology& t, size_t i, SplitData& sd) {
   const core::VertexSplit& s = pm.splits[i];
   const size_t stride = t.attribute_stride;
@@ -212,7 +202,7 @@ void from_record(const core::ProgressiveMesh& pm, const Quantization& q, const T
     sd.wedge_pos.push_back(pm.new_wedges[j].position);
     size_t at = sd.wedge_attr.size();
     sd.wedge_attr.resize(at + stride);
-    if (stride) quantize_row(q, &pm.attributes[size_t(pm.new_wedges[j].attributes) * stride], &sd.wedge_attr[at]);
+    if (stride) q.quantize_row(&pm.attributes[size_t(pm.new_wedges[j].attributes) * stride], &sd.wedge_attr[at]);
   }
   for (uint32_t j = s.moves_begin; j < s.moves_end; ++j) sd.moves.push_back(pm.wedge_moves[j]);
   for (uint32_t j = s.updates_begin; j < s.updates_end; ++j) {
@@ -226,7 +216,7 @@ void from_record(const core::ProgressiveMesh& pm, const Quantization& q, const T
       at = sd.update_attr.size();
       sd.update_attr.resize(at + stride);
     }
-    if (stride) quantize_row(q, &pm.attributes[size_t(pm.wedge_updates[j].attributes) * stride], &sd.update_attr[at]);
+    if (stride) q.quantize_row(&pm.attributes[size_t(pm.wedge_updates[j].attributes) * stride], &sd.update_attr[at]);
   }
   for (uint32_t j = s.triangles_begin; j < s.triangles_end; ++j) {
     const core::NewTriangle& nt = pm.new_triangles[j];
@@ -264,16 +254,8 @@ struct Coder {
   explicit Coder(const Quantization& quant, size_t stride) : q(quant), m(stride) {}
 
   uint32_t max_attr(size_t k) const {
-    size_t at = 0;
-    for (const Grid& g : q.uv) {
-      if (k < at + 2) return g.max_q();
-      at += 2;
-    }
-    if (q.normal.bits) {
-      if (k < at + 3) return q.normal.max_q();
-      at += 3;
-    }
-    return q.color.max_q();
+    int d;
+    return q.row_grid(k, &d).max_q();
   }
 
   void encode(RangeEncoder& e, const Topology& t, const SplitData& sd, FieldBits* fb) {
@@ -565,13 +547,9 @@ Status decode_batch(const uint8_t* data, size_t size, DecodeState& st, const Dec
   splits.reserve(std::min<size_t>(count, 1u << 16));
   const Quantization& q = st.quantization;
   auto dequant_row = [&](const int32_t* a) {
-    size_t k = 0;
-    for (const Grid& g : q.uv)
-      for (int dd = 0; dd < 2; ++dd, ++k) out.attributes.push_back(g.dequantize(a[k], dd));
-    if (q.normal.bits)
-      for (int dd = 0; dd < 3; ++dd, ++k) out.attributes.push_back(q.normal.dequantize(a[k], dd));
-    if (q.color.bits)
-      for (int dd = 0; dd < 4; ++dd, ++k) out.attributes.push_back(q.color.dequantize(a[k], dd));
+    const size_t at = out.attributes.size();
+    out.attributes.resize(at + stride);
+    q.dequantize_row(a, &out.attributes[at]);
   };
   const size_t rows0 = stride ? pm.attributes.size() / stride : 0;
   auto rows = [&] { return uint32_t(rows0 + (stride ? out.attributes.size() / stride : 0)); };

@@ -54,6 +54,14 @@ struct Quantization {
   std::vector<Grid> uv;  // one per TEXCOORD set
   Grid normal;           // bits 0 when the mesh has no normals
   Grid color;            // bits 0 when the mesh has no colours
+
+  // An attribute row (core/progressive.h) is every UV set's u, v, then the normal's x, y, z,
+  // then the colour's r, g, b, a, for the parts present. These read and write whole rows.
+  size_t row_stride() const;
+  // The grid of row component k, and that component's dimension in it. k < row_stride().
+  const Grid& row_grid(size_t k, int* dim) const;
+  void quantize_row(const float* row, int32_t* out) const;      // row_stride() values each
+  void dequantize_row(const int32_t* row, float* out) const;
 };
 
 struct EncodeOptions {

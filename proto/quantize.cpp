@@ -85,16 +85,38 @@ RowLayout layout(const core::Mesh& m) {
 
 float snap(const Grid& g, float v, int dim) { return g.dequantize(g.quantize(v, dim), dim); }
 
-void snap_row(const Quantization& q, const RowLayout& l, float* row) {
-  for (size_t s = 0; s < l.uv_at.size(); ++s)
-    for (int d = 0; d < 2; ++d) row[l.uv_at[s] + d] = snap(q.uv[s], row[l.uv_at[s] + d], d);
-  if (l.normal_at >= 0)
-    for (int d = 0; d < 3; ++d) row[l.normal_at + d] = snap(q.normal, row[l.normal_at + d], d);
-  if (l.color_at >= 0)
-    for (int d = 0; d < 4; ++d) row[l.color_at + d] = snap(q.color, row[l.color_at + d], d);
+}  // namespace
+
+size_t Quantization::row_stride() const {
+  return 2 * uv.size() + (normal.bits ? 3 : 0) + (color.bits ? 4 : 0);
 }
 
-}  // namespace
+const Grid& Quantization::row_grid(size_t k, int* dim) const {
+  if (k < 2 * uv.size()) {
+    *dim = int(k % 2);
+    return uv[k / 2];
+  }
+  k -= 2 * uv.size();
+  if (normal.bits) {
+    if (k < 3) {
+      *dim = int(k);
+      return normal;
+    }
+    k -= 3;
+  }
+  *dim = int(k);
+  return color;
+}
+
+void Quantization::quantize_row(const float* row, int32_t* out) const {
+  int d;
+  for (size_t k = 0, n = row_stride(); k < n; ++k) out[k] = row_grid(k, &d).quantize(row[k], d);
+}
+
+void Quantization::dequantize_row(const int32_t* row, float* out) const {
+  int d;
+  for (size_t k = 0, n = row_stride(); k < n; ++k) out[k] = row_grid(k, &d).dequantize(row[k], d);
+}
 
 Quantization choose_quantization(const core::ProgressiveMesh& pm, const EncodeOptions& o) {
   const core::Mesh& b = pm.base.mesh;
@@ -132,7 +154,6 @@ Quantization choose_quantization(const core::ProgressiveMesh& pm, const EncodeOp
 core::ProgressiveMesh quantize(const core::ProgressiveMesh& pm, const Quantization& q) {
   core::ProgressiveMesh out = pm;
   core::Mesh& b = out.base.mesh;
-  const RowLayout l = layout(b);
   auto snap3 = [&](core::Vec3& p) {
     for (int d = 0; d < 3; ++d) p[size_t(d)] = snap(q.position, p[size_t(d)], d);
   };
@@ -149,8 +170,11 @@ core::ProgressiveMesh quantize(const core::ProgressiveMesh& pm, const Quantizati
   for (auto& c : b.color)
     for (int d = 0; d < 4; ++d) c[size_t(d)] = snap(q.color, c[size_t(d)], d);
   const size_t stride = out.attribute_stride;
-  if (stride)
-    for (size_t r = 0; r * stride < out.attributes.size(); ++r) snap_row(q, l, &out.attributes[r * stride]);
+  std::vector<int32_t> qrow(stride);
+  for (size_t r = 0; stride && r * stride < out.attributes.size(); ++r) {
+    q.quantize_row(&out.attributes[r * stride], qrow.data());
+    q.dequantize_row(qrow.data(), &out.attributes[r * stride]);
+  }
   return out;
 }
 
