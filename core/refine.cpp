@@ -1,5 +1,6 @@
 #include "core/refine.h"
 
+#include <cstdint>
 #include <cstring>
 
 namespace veneer::core {
@@ -28,30 +29,170 @@ void move_position(RenderMesh& m, uint32_t p, const Vec3& value) {
 }
 
 // Checks every index split `s` uses against the counts it will see, before anything changes.
+// The checks are or-ed together rather than branched on: a valid record is the common case and
+// one predictable branch per split costs less than one per row.
 bool split_is_valid(const RenderMesh& m, const ProgressiveMesh& pm, const VertexSplit& s) {
   const size_t positions_after = m.positions + 1;
-  size_t wedges_after = m.wedge_position.size() + (s.wedges_end - s.wedges_begin);
-  size_t tris_after = m.indices.size() / 3 + (s.triangles_end - s.triangles_begin);
-  if (s.vertex >= m.positions) return false;
   if (s.wedges_end > pm.new_wedges.size() || s.triangles_end > pm.new_triangles.size() ||
       s.corners_end > pm.moved_corners.size() || s.updates_end > pm.wedge_updates.size() ||
       s.moves_end > pm.wedge_moves.size() || s.wedges_begin > s.wedges_end || s.triangles_begin > s.triangles_end ||
       s.corners_begin > s.corners_end || s.updates_begin > s.updates_end || s.moves_begin > s.moves_end)
     return false;
-  const size_t rows = pm.attribute_stride ? pm.attributes.size() / pm.attribute_stride : 0;
+  const size_t wedges_before = m.wedge_position.size();
+  const size_t wedges_after = wedges_before + (s.wedges_end - s.wedges_begin);
+  const size_t corners_after = m.indices.size() + 3 * size_t(s.triangles_end - s.triangles_begin);
+  const size_t rows = pm.attribute_stride ? pm.attributes.size() / pm.attribute_stride : SIZE_MAX;  // no rows to name
+  bool bad = s.vertex >= m.positions;
   for (uint32_t i = s.wedges_begin; i < s.wedges_end; ++i)
-    if (pm.new_wedges[i].position >= positions_after || (pm.attribute_stride && pm.new_wedges[i].attributes >= rows)) return false;
-  for (uint32_t i = s.triangles_begin; i < s.triangles_end; ++i)
-    for (uint32_t w : pm.new_triangles[i].wedge)
-      if (w >= wedges_after) return false;
+    bad |= (pm.new_wedges[i].position >= positions_after) | (pm.new_wedges[i].attributes >= rows);
+  for (uint32_t i = s.triangles_begin; i < s.triangles_end; ++i) {
+    const uint32_t* w = pm.new_triangles[i].wedge;
+    bad |= (w[0] >= wedges_after) | (w[1] >= wedges_after) | (w[2] >= wedges_after);
+  }
   for (uint32_t i = s.corners_begin; i < s.corners_end; ++i)
-    if (pm.moved_corners[i].corner >= tris_after * 3 || pm.moved_corners[i].wedge >= wedges_after) return false;
+    bad |= (pm.moved_corners[i].corner >= corners_after) | (pm.moved_corners[i].wedge >= wedges_after);
   for (uint32_t i = s.updates_begin; i < s.updates_end; ++i)
-    if (pm.wedge_updates[i].wedge >= m.wedge_position.size() || (pm.attribute_stride && pm.wedge_updates[i].attributes >= rows))
-      return false;
-  for (uint32_t i = s.moves_begin; i < s.moves_end; ++i)
-    if (pm.wedge_moves[i] >= m.wedge_position.size()) return false;
-  return true;
+    bad |= (pm.wedge_updates[i].wedge >= wedges_before) | (pm.wedge_updates[i].attributes >= rows);
+  for (uint32_t i = s.moves_begin; i < s.moves_end; ++i) bad |= pm.wedge_moves[i] >= wedges_before;
+  return !bad;
+}
+
+// The fast path of refine(): applies splits while their rows follow each other (as every record
+// built by progressive_from or decoded by proto does) and their indices are valid, writing
+// through raw pointers into buffers sized once for the whole run; returns how many it applied.
+// It stops at the first split that breaks either rule and leaves that one to the checked loop,
+// which applies it or reports it, so both paths have the same contract. (Software prefetching
+// of the next splits' targets was tried and measured no faster: the loop is bound by its
+// instructions and branches as much as by the cache.)
+size_t refine_fast(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
+  if (count == 0) return 0;
+  const VertexSplit* S = pm.splits.data() + m.splits_applied;
+  const VertexSplit& a = S[0];
+  const VertexSplit& b = S[count - 1];
+  if (a.wedges_begin > b.wedges_end || b.wedges_end > pm.new_wedges.size() || a.triangles_begin > b.triangles_end ||
+      b.triangles_end > pm.new_triangles.size() || a.corners_begin > b.corners_end || b.corners_end > pm.moved_corners.size() ||
+      a.updates_begin > b.updates_end || b.updates_end > pm.wedge_updates.size() || a.moves_begin > b.moves_end ||
+      b.moves_end > pm.wedge_moves.size())
+    return 0;
+  const size_t as = pm.attribute_stride, stride = m.stride;
+  const size_t W0 = m.wedge_position.size(), T0 = m.indices.size() / 3, P0 = m.positions, C0 = m.undo_corners.size(),
+               A0 = m.undo_attributes.size(), U0 = m.undo.size();
+  if (P0 != m.position_values.size() || P0 != m.first_wedge.size() || stride != 3 + as) return 0;
+  const size_t nw = b.wedges_end - a.wedges_begin, nt = b.triangles_end - a.triangles_begin,
+               nc = b.corners_end - a.corners_begin, nu = b.updates_end - a.updates_begin;
+  m.wedge_position.resize(W0 + nw);
+  m.next_wedge.resize(W0 + nw);
+  m.vertices.resize((W0 + nw) * stride);
+  m.indices.resize((T0 + nt) * 3);
+  m.triangle_material.resize(T0 + nt);
+  m.triangle_part.resize(T0 + nt);
+  m.position_values.resize(P0 + count);
+  m.first_wedge.resize(P0 + count);
+  m.undo.resize(U0 + count);
+  m.undo_corners.resize(C0 + nc);
+  m.undo_attributes.resize(A0 + nu * as);
+
+  uint32_t* wp = m.wedge_position.data();
+  uint32_t* nx = m.next_wedge.data();
+  uint32_t* fw = m.first_wedge.data();
+  float* V = m.vertices.data();
+  uint32_t* idx = m.indices.data();
+  uint32_t* mat = m.triangle_material.data();
+  uint32_t* part = m.triangle_part.data();
+  Vec3* pv = m.position_values.data();
+  RenderMesh::Undo* undo = m.undo.data() + U0;
+  uint32_t* undo_c = m.undo_corners.data();
+  float* undo_a = m.undo_attributes.data();
+  const NewWedge* NW = pm.new_wedges.data();
+  const NewTriangle* NT = pm.new_triangles.data();
+  const MovedCorner* MC = pm.moved_corners.data();
+  const WedgeUpdate* WU = pm.wedge_updates.data();
+  const uint32_t* WM = pm.wedge_moves.data();
+  const float* attr = pm.attributes.data();
+  const size_t rows = as ? pm.attributes.size() / as : SIZE_MAX;  // no rows to name
+
+  auto set_xyz = [&](uint32_t w, const Vec3& p) { std::memcpy(V + size_t(w) * stride, p.data(), 12); };
+  size_t w = W0, t = T0, p = P0, c = C0, u = A0, k = 0;
+  uint32_t rw = a.wedges_begin, rt = a.triangles_begin, rc = a.corners_begin, ru = a.updates_begin, rm = a.moves_begin;
+  for (; k < count; ++k) {
+    const VertexSplit& s = S[k];
+    // rows consecutive and inside the run's; every index inside the counts this split sees
+    bool bad = (s.wedges_begin != rw) | (s.triangles_begin != rt) | (s.corners_begin != rc) | (s.updates_begin != ru) |
+               (s.moves_begin != rm) | (s.wedges_end < rw) | (s.wedges_end > b.wedges_end) | (s.triangles_end < rt) |
+               (s.triangles_end > b.triangles_end) | (s.corners_end < rc) | (s.corners_end > b.corners_end) |
+               (s.updates_end < ru) | (s.updates_end > b.updates_end) | (s.moves_end < rm) | (s.moves_end > b.moves_end) |
+               (s.vertex >= p);
+    if (bad) break;
+    const size_t w_after = w + (s.wedges_end - rw), corners_after = 3 * (t + (s.triangles_end - rt));
+    for (uint32_t i = rw; i < s.wedges_end; ++i) bad |= (NW[i].position > p) | (NW[i].attributes >= rows);
+    for (uint32_t i = rt; i < s.triangles_end; ++i)
+      bad |= (NT[i].wedge[0] >= w_after) | (NT[i].wedge[1] >= w_after) | (NT[i].wedge[2] >= w_after);
+    for (uint32_t i = rc; i < s.corners_end; ++i) bad |= (MC[i].corner >= corners_after) | (MC[i].wedge >= w_after);
+    for (uint32_t i = ru; i < s.updates_end; ++i) bad |= (WU[i].wedge >= w) | (WU[i].attributes >= rows);
+    for (uint32_t i = rm; i < s.moves_end; ++i) bad |= WM[i] >= w;
+    if (bad) break;
+
+    undo[k] = {pv[s.vertex], uint32_t(c), uint32_t(u)};
+    pv[s.vertex] = s.vertex_position;
+    for (uint32_t x = fw[s.vertex]; x != kNone; x = nx[x]) set_xyz(x, s.vertex_position);
+    const uint32_t tp = uint32_t(p++);
+    pv[tp] = s.new_position;
+    fw[tp] = kNone;
+    for (uint32_t i = rw; i < s.wedges_end; ++i, ++w) {
+      const uint32_t pos = NW[i].position;
+      wp[w] = pos;
+      nx[w] = fw[pos];
+      fw[pos] = uint32_t(w);
+      float* v = V + w * stride;
+      std::memcpy(v, pv[pos].data(), 12);
+      if (as) std::memcpy(v + 3, attr + size_t(NW[i].attributes) * as, as * sizeof(float));
+    }
+    for (uint32_t i = rm; i < s.moves_end; ++i) {
+      const uint32_t x = WM[i];
+      uint32_t* at = fw + wp[x];
+      while (*at != x) at = nx + *at;
+      *at = nx[x];
+      nx[x] = fw[tp];
+      fw[tp] = x;
+      wp[x] = tp;
+      set_xyz(x, s.new_position);
+    }
+    for (uint32_t i = ru; i < s.updates_end; ++i, u += as) {
+      float* v = V + size_t(WU[i].wedge) * stride + 3;
+      std::memcpy(undo_a + u, v, as * sizeof(float));
+      std::memcpy(v, attr + size_t(WU[i].attributes) * as, as * sizeof(float));
+    }
+    for (uint32_t i = rt; i < s.triangles_end; ++i, ++t) {
+      idx[3 * t] = NT[i].wedge[0];
+      idx[3 * t + 1] = NT[i].wedge[1];
+      idx[3 * t + 2] = NT[i].wedge[2];
+      mat[t] = NT[i].material;
+      part[t] = NT[i].part;
+    }
+    for (uint32_t i = rc; i < s.corners_end; ++i, ++c) {
+      undo_c[c] = idx[MC[i].corner];
+      idx[MC[i].corner] = MC[i].wedge;
+    }
+    rw = s.wedges_end;
+    rt = s.triangles_end;
+    rc = s.corners_end;
+    ru = s.updates_end;
+    rm = s.moves_end;
+  }
+  m.wedge_position.resize(w);
+  m.next_wedge.resize(w);
+  m.vertices.resize(w * stride);
+  m.indices.resize(t * 3);
+  m.triangle_material.resize(t);
+  m.triangle_part.resize(t);
+  m.position_values.resize(p);
+  m.first_wedge.resize(p);
+  m.undo.resize(U0 + k);
+  m.undo_corners.resize(c);
+  m.undo_attributes.resize(u);
+  m.positions = p;
+  m.splits_applied += k;
+  return k;
 }
 
 }  // namespace
@@ -106,6 +247,7 @@ Status refine(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
   if (m.splits_applied + count > pm.splits.size())
     return not_found("only " + std::to_string(pm.splits.size() - m.splits_applied) + " splits left");
   const size_t as = pm.attribute_stride;
+  count -= refine_fast(m, pm, count);
   for (size_t n = 0; n < count; ++n) {
     const VertexSplit& s = pm.splits[m.splits_applied];
     if (!split_is_valid(m, pm, s))
@@ -115,16 +257,20 @@ Status refine(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
     const uint32_t t = uint32_t(m.positions++);
     m.position_values.push_back(s.new_position);
     m.first_wedge.push_back(kNone);
+    // plain push_backs: the buffers are reserved for the full mesh, and resize()/insert() are
+    // out-of-line calls that cost more than the copy
     for (uint32_t i = s.wedges_begin; i < s.wedges_end; ++i) {
       const NewWedge& nw = pm.new_wedges[i];
       uint32_t w = uint32_t(m.wedge_position.size());
       m.wedge_position.push_back(nw.position);
       m.next_wedge.push_back(kNone);
       link(m, w, nw.position);
-      size_t at = m.vertices.size();
-      m.vertices.resize(at + m.stride);
-      std::memcpy(&m.vertices[at], m.position_values[nw.position].data(), 12);
-      if (as) std::memcpy(&m.vertices[at + 3], &pm.attributes[size_t(nw.attributes) * as], as * sizeof(float));
+      const Vec3& p = m.position_values[nw.position];
+      m.vertices.push_back(p[0]);
+      m.vertices.push_back(p[1]);
+      m.vertices.push_back(p[2]);
+      const float* a = &pm.attributes[size_t(nw.attributes) * as];
+      for (size_t k = 0; k < as; ++k) m.vertices.push_back(a[k]);
     }
     for (uint32_t i = s.moves_begin; i < s.moves_end; ++i) {
       uint32_t w = pm.wedge_moves[i];
@@ -134,19 +280,25 @@ Status refine(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
     }
     for (uint32_t i = s.updates_begin; i < s.updates_end; ++i) {
       float* v = &m.vertices[size_t(pm.wedge_updates[i].wedge) * m.stride + 3];
-      m.undo_attributes.insert(m.undo_attributes.end(), v, v + as);
-      std::memcpy(v, &pm.attributes[size_t(pm.wedge_updates[i].attributes) * as], as * sizeof(float));
+      const float* a = &pm.attributes[size_t(pm.wedge_updates[i].attributes) * as];
+      for (size_t k = 0; k < as; ++k) {
+        m.undo_attributes.push_back(v[k]);
+        v[k] = a[k];
+      }
     }
     for (uint32_t i = s.triangles_begin; i < s.triangles_end; ++i) {
       const NewTriangle& nt = pm.new_triangles[i];
-      m.indices.insert(m.indices.end(), nt.wedge, nt.wedge + 3);
+      m.indices.push_back(nt.wedge[0]);
+      m.indices.push_back(nt.wedge[1]);
+      m.indices.push_back(nt.wedge[2]);
       m.triangle_material.push_back(nt.material);
       m.triangle_part.push_back(nt.part);
     }
     for (uint32_t i = s.corners_begin; i < s.corners_end; ++i) {
       const MovedCorner& mc = pm.moved_corners[i];
-      m.undo_corners.push_back(m.indices[mc.corner]);
-      m.indices[mc.corner] = mc.wedge;
+      uint32_t& slot = m.indices[mc.corner];
+      m.undo_corners.push_back(slot);
+      slot = mc.wedge;
     }
     ++m.splits_applied;
   }

@@ -137,6 +137,65 @@ TEST(Progressive, EveryLevelIsValid) {
   }
 }
 
+// refine() has a fast path for records whose rows follow each other split after split; a record
+// laid out otherwise must give the same mesh through the checked path.
+TEST(Progressive, RowsOutOfOrderRefineToTheSameMesh) {
+  Asset a = test::make_bumpy_grid(16);
+  core::ProgressiveMesh pm = core::progressive_from(a, decimate_to_base(a));
+  ASSERT_GT(pm.splits.size(), 10u);
+  core::ProgressiveMesh shuffled = pm;
+  // swap the triangle rows of two neighbouring splits with as many triangles each
+  size_t k = 1;
+  auto tris = [&](size_t i) { return pm.splits[i].triangles_end - pm.splits[i].triangles_begin; };
+  while (k + 1 < pm.splits.size() && tris(k) != tris(k + 1)) ++k;
+  ASSERT_LT(k + 1, pm.splits.size());
+  core::VertexSplit& s1 = shuffled.splits[k];
+  core::VertexSplit& s2 = shuffled.splits[k + 1];
+  const uint32_t nt = tris(k), b1 = s1.triangles_begin, b2 = s2.triangles_begin;
+  for (uint32_t i = 0; i < nt; ++i) std::swap(shuffled.new_triangles[b1 + i], shuffled.new_triangles[b2 + i]);
+  s1.triangles_begin = b2;
+  s1.triangles_end = b2 + nt;
+  s2.triangles_begin = b1;
+  s2.triangles_end = b1 + nt;
+  const size_t n = pm.splits.size();
+  core::RenderMesh want = core::render_base(pm), got = core::render_base(shuffled);
+  ASSERT_TRUE(core::refine(want, pm, n).is_ok());
+  ASSERT_TRUE(core::refine(got, shuffled, n).is_ok());
+  EXPECT_EQ(got.vertices, want.vertices);
+  EXPECT_EQ(got.indices, want.indices);
+  core::coarsen(got, shuffled, n);
+  core::RenderMesh base = core::render_base(pm);
+  EXPECT_EQ(got.vertices, base.vertices);
+  EXPECT_EQ(got.indices, base.indices);
+}
+
+// A bad index in the middle of a long run: the splits before it are applied, nothing of it.
+TEST(Progressive, CorruptSplitInALongRunStopsThereAndKeepsWhatCameBefore) {
+  Asset a = test::make_bumpy_grid(16);
+  core::ProgressiveMesh pm = core::progressive_from(a, decimate_to_base(a));
+  const size_t n = pm.splits.size(), bad = n / 2;
+  ASSERT_GT(n, 10u);
+  core::ProgressiveMesh corrupt = pm;
+  // the first split at or after `bad` with a moved corner names a corner past every triangle
+  size_t k = bad;
+  while (k < n && corrupt.splits[k].corners_begin == corrupt.splits[k].corners_end) ++k;
+  ASSERT_LT(k, n);
+  corrupt.moved_corners[corrupt.splits[k].corners_begin].corner = uint32_t(3 * pm.faces_at(n) + 3);
+  core::RenderMesh want = core::render_base(pm), got = core::render_base(corrupt);
+  ASSERT_TRUE(core::refine(want, pm, k).is_ok());
+  Status st = core::refine(got, corrupt, n);
+  EXPECT_EQ(st.code(), StatusCode::kInvalidInput);
+  EXPECT_EQ(got.splits_applied, k);
+  EXPECT_EQ(got.vertices, want.vertices);
+  EXPECT_EQ(got.indices, want.indices);
+  EXPECT_EQ(got.triangle_material, want.triangle_material);
+  // and the mesh still coarsens back to the base
+  core::coarsen(got, corrupt, k);
+  core::RenderMesh base = core::render_base(pm);
+  EXPECT_EQ(got.vertices, base.vertices);
+  EXPECT_EQ(got.indices, base.indices);
+}
+
 TEST(Progressive, CorruptSplitIsRefusedAndNothingOfItApplied) {
   Asset a = test::make_grid(8);
   core::ProgressiveMesh pm = core::progressive_from(a, decimate_to_base(a));
