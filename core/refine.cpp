@@ -202,7 +202,7 @@ RenderMesh render_base(const ProgressiveMesh& pm) {
   RenderMesh m;
   m.stride = 3 + pm.attribute_stride;
   m.positions = b.position_count();
-  m.position_values = b.positions;
+  m.position_values.assign(b.positions.begin(), b.positions.end());
   m.first_wedge.assign(b.position_count(), kNone);
   m.next_wedge.assign(b.wedge_count(), kNone);
   m.wedge_position.assign(b.wedge_count(), 0);
@@ -224,8 +224,8 @@ RenderMesh render_base(const ProgressiveMesh& pm) {
   for (uint32_t w = uint32_t(b.wedge_count()); w-- > 0;) link(m, w, b.wedge_position[w]);
   m.indices.reserve(b.triangle_count() * 3);
   for (const Tri& t : b.triangles) m.indices.insert(m.indices.end(), t.begin(), t.end());
-  m.triangle_material = b.triangle_material;
-  m.triangle_part = b.triangle_part;
+  m.triangle_material.assign(b.triangle_material.begin(), b.triangle_material.end());
+  m.triangle_part.assign(b.triangle_part.begin(), b.triangle_part.end());
   // room for the full mesh up front, as a client with preallocated GPU buffers has: refining
   // then never reallocates
   const size_t n = pm.splits.size(), positions = b.position_count() + n, wedges = pm.wedges_at(n), faces = pm.faces_at(n);
@@ -345,8 +345,8 @@ void coarsen(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
 Mesh to_mesh(const RenderMesh& m, const ProgressiveMesh& pm) {
   const Mesh& b = pm.base.mesh;
   Mesh out;
-  out.positions = m.position_values;
-  out.wedge_position = m.wedge_position;
+  out.positions.assign(m.position_values.begin(), m.position_values.end());
+  out.wedge_position.assign(m.wedge_position.begin(), m.wedge_position.end());
   size_t nw = m.wedge_position.size();
   out.uv.assign(b.uv.size(), std::vector<Vec2>(nw));
   if (b.has_normals()) out.normal.resize(nw);
@@ -365,8 +365,8 @@ Mesh to_mesh(const RenderMesh& m, const ProgressiveMesh& pm) {
     if (b.has_colors()) out.color[w] = {v[k], v[k + 1], v[k + 2], v[k + 3]};
   }
   for (size_t t = 0; t * 3 < m.indices.size(); ++t) out.triangles.push_back({m.indices[t * 3], m.indices[t * 3 + 1], m.indices[t * 3 + 2]});
-  out.triangle_material = m.triangle_material;
-  out.triangle_part = m.triangle_part;
+  out.triangle_material.assign(m.triangle_material.begin(), m.triangle_material.end());
+  out.triangle_part.assign(m.triangle_part.begin(), m.triangle_part.end());
   return out;
 }
 

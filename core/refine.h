@@ -10,6 +10,8 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
+#include <utility>
 #include <vector>
 
 #include "core/progressive.h"
@@ -17,28 +19,58 @@
 
 namespace veneer::core {
 
+// std::allocator, except that growing a vector leaves new elements of trivial types
+// uninitialized: refine() sizes its buffers for a whole run and writes every element, so zeroing
+// them first would double the memory traffic of a refine.
+template <class T>
+struct GrowAllocator : std::allocator<T> {
+  using value_type = T;
+  template <class U>
+  struct rebind {
+    using other = GrowAllocator<U>;
+  };
+  GrowAllocator() noexcept = default;
+  template <class U>
+  GrowAllocator(const GrowAllocator<U>&) noexcept {}
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
+template <class T, class U>
+bool operator==(const GrowAllocator<T>&, const GrowAllocator<U>&) { return true; }
+template <class T, class U>
+bool operator!=(const GrowAllocator<T>&, const GrowAllocator<U>&) { return false; }
+
+template <class T>
+using Buffer = std::vector<T, GrowAllocator<T>>;
+
 struct RenderMesh {
   size_t stride = 0;                       // floats per vertex: 3 + attribute_stride
-  std::vector<float> vertices;             // wedges, interleaved
-  std::vector<uint32_t> indices;           // triangles
-  std::vector<uint32_t> triangle_material, triangle_part;
+  Buffer<float> vertices;                  // wedges, interleaved
+  Buffer<uint32_t> indices;                // triangles
+  Buffer<uint32_t> triangle_material, triangle_part;
   size_t positions = 0;                    // positions known so far
   size_t splits_applied = 0;
 
   // client bookkeeping
-  std::vector<uint32_t> wedge_position;
-  std::vector<uint32_t> first_wedge;       // per position, head of its wedge list
-  std::vector<uint32_t> next_wedge;        // per wedge, next wedge at the same position
-  std::vector<Vec3> position_values;
+  Buffer<uint32_t> wedge_position;
+  Buffer<uint32_t> first_wedge;            // per position, head of its wedge list
+  Buffer<uint32_t> next_wedge;             // per wedge, next wedge at the same position
+  Buffer<Vec3> position_values;
 
   // undo log: per applied split, where its overwritten values start
   struct Undo {
     Vec3 vertex_position;
     uint32_t corners_begin, updates_begin;
   };
-  std::vector<Undo> undo;
-  std::vector<uint32_t> undo_corners;   // old wedge of each moved corner
-  std::vector<float> undo_attributes;   // old rows of updated wedges
+  Buffer<Undo> undo;
+  Buffer<uint32_t> undo_corners;        // old wedge of each moved corner
+  Buffer<float> undo_attributes;        // old rows of updated wedges
 };
 
 // The base mesh of `pm` as a render mesh (0 splits applied).
