@@ -120,6 +120,7 @@ struct Candidate {
   double cost = kInf;
   double shape = 0;  // E_shape, normalised
   double dist2 = 0;  // mean squared plane distance of the placement, of the diagonal squared
+  double seam = 0;   // E_seam
   uint32_t removed = kNone, kept = kNone;
   uint32_t seam_next = kNone;  // kAlongSeam: the removed vertex's other seam neighbour
   Rule rule = kForbidden;
@@ -256,6 +257,8 @@ class Decimator {
   uint32_t mapped(uint32_t w, Rule rule);
   void interpolate_attributes(const Candidate& c);
   void perform(const Candidate& c, int stage);
+  // The relaxation stage (decimate.h) a collapse taken in queue `pass` needed.
+  int relaxation_of(const Candidate& c, size_t pass) const;
   void set_tris(uint32_t v, const std::vector<uint32_t>& list);
   void remove_tri(uint32_t p, uint32_t t);
   void compact_pool(size_t extra);
@@ -424,6 +427,7 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
   c.dist2 = qp / (q.w > 0 ? q.w : 1.0) * inv_diag2_;
   if (c.shape > st.alpha * max_shape_) return Candidate{};
   c.pos = p;
+  c.seam = seam;
   // the paper ranks by its mixed energy; the default mode ranks by distance (shape error plus how
   // far a seam or border line moves), keeping E_seam as a legality threshold per stage
   c.cost = opt_.paper ? opt_.lambda * c.shape + (1 - opt_.lambda) * seam : c.shape + chord + (rule == kFree ? 1.0 : 0.0);
@@ -664,6 +668,15 @@ void Decimator::interpolate_attributes(const Candidate& c) {
 }
 
 
+
+int Decimator::relaxation_of(const Candidate& c, size_t pass) const {
+  if (opt_.paper) return 0;
+  if (pass > 0 || c.rule == kFree) return 4;
+  if (c.rule == kOntoSeam) return 3;
+  if (c.seam > opt_.epsilon) return 2;
+  if (c.shape > opt_.alpha * max_shape_) return 1;
+  return 0;
+}
 
 void Decimator::perform(const Candidate& c, int stage) {
   const uint32_t u = c.removed, v = c.kept;
@@ -1042,9 +1055,8 @@ Status Decimator::run(DecimateResult* out) {
     stages.push_back({opt_.alpha, opt_.epsilon, false, false, opt_.max_normal_angle_deg});
   } else {
     const double a = opt_.max_normal_angle_deg;
-    stages.push_back({opt_.alpha, opt_.epsilon, false, false, a});
-    stages.push_back({kInf, opt_.epsilon, false, false, a});
-    stages.push_back({kInf, std::max(opt_.epsilon, 1.0), false, false, a});
+    // relaxations 1-3 share one queue ranked by distance; each collapse records the least
+    // relaxed stage that allows it (relaxation_of); the last resort (stage 4) comes after
     stages.push_back({kInf, std::max(opt_.epsilon, 1.0), true, false, a});
     stages.push_back({kInf, 2.0, true, true, std::max(a, 135.0)});
   }
@@ -1081,8 +1093,9 @@ Status Decimator::run(DecimateResult* out) {
         continue;
       }
       if (!legal(c)) continue;
-      perform(c, int(s));
-      out->stage_reached = int(s);
+      const int stage = relaxation_of(c, s);
+      perform(c, stage);
+      out->stage_reached = std::max(out->stage_reached, stage);
       push_edges_of(c.kept, st);
       if (opt_.paper) {
         // the quadrics around v changed: re-score the edges of its ring too

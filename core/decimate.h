@@ -33,8 +33,8 @@
 // errors cannot creep) as an area-weighted total rather than a mean, collapses are ranked by
 // distance (E_shape plus, along a seam or border, the squared distance the seam line moves)
 // with E_seam kept as the legality threshold, the new vertex's attributes (every UV set, normal, colour) are
-// interpolated at its projection onto the old faces, and when the paper's collapsible set runs
-// out before the target the rules relax in stages:
+// interpolated at its projection onto the old faces, and the paper's rules are relaxed so the
+// target is met. Each collapse is classed by the least relaxed stage that allows it:
 //   stage 0  the paper's thresholds (alpha, epsilon)
 //   stage 1  no alpha threshold
 //   stage 2  epsilon 1.0 (seams bent up to 90 degrees may shorten)
@@ -44,8 +44,14 @@
 //            place; wedges no edge face carries over move with their corners (the seam changes
 //            shape, still without flipped or identical-UV triangles) and face normals may turn
 //            by up to 135 degrees (boxes and other low-poly parts can then lose corners)
-// and the result reports the stage reached. Collapsing onto a non-manifold vertex, which does
-// not move, is allowed from stage 3 (interior) or along a seam.
+// Stages 0-3 share one queue ranked by distance, so a relaxed collapse is taken exactly when it
+// is the cheapest change left; stage 4 only starts when that queue is empty. (Exhausting each
+// stage before the next, the literal reading of "relax in steps", spends large collapses of an
+// early stage before small ones of a later stage: on WickerChair at 20% it folded tubes into
+// fins, and it cost 10-60% more RMS on four of the furniture models; docs/bench/peers.md.)
+// Each collapse records its stage (Collapse::stage) and the result reports the highest.
+// Collapsing onto a non-manifold vertex, which does not move, is allowed from stage 3 (interior)
+// or along a seam.
 #pragma once
 
 #include <cstdint>
