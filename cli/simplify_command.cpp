@@ -136,6 +136,8 @@ int run_simplify(int argc, char** argv) {
                  "  --epsilon E     largest seam-stretch E_seam (default 0.1)\n"
                  "  --weight W      face weight in E_shape: area (default) or uniform\n"
                  "  --max-normal-angle DEG  largest face-normal turn per collapse (default 80)\n"
+                 "  --texture-weight W  default mode: weight of the texture-slide term in the ranking\n"
+                 "                  (default 0.3; 0 ranks by geometry alone)\n"
                  "  --draco         write KHR_draco_mesh_compression\n"
                  "  --texture IMG   base colour image for an OBJ without MTL\n"
                  "  --levels L,...  one GLB per level from a single decimation run (percentages or face counts)\n"
@@ -144,15 +146,20 @@ int run_simplify(int argc, char** argv) {
     return args.has("help") ? 0 : 2;
   }
   for (const auto& u : args.unknown({"paper", "help", "json", "draco", "faces", "ratio", "lambda", "alpha", "epsilon",
-                                     "weight", "max-normal-angle", "texture", "levels", "eval"})) {
+                                     "weight", "max-normal-angle", "texture-weight", "texture", "levels", "eval"})) {
     std::fprintf(stderr, "veneer simplify: unknown option --%s\n", u.c_str());
     return 2;
   }
   core::DecimateOptions o;
   auto lambda = args.number("lambda", o.lambda), alpha = args.number("alpha", o.alpha),
        epsilon = args.number("epsilon", o.epsilon), angle = args.number("max-normal-angle", o.max_normal_angle_deg),
-       faces = args.number("faces", -1), ratio = args.number("ratio", -1);
-  if (!lambda || !alpha || !epsilon || !angle || !faces || !ratio) return 2;
+       faces = args.number("faces", -1), ratio = args.number("ratio", -1),
+       texture_weight = args.number("texture-weight", o.texture_weight);
+  if (!lambda || !alpha || !epsilon || !angle || !faces || !ratio || !texture_weight) return 2;
+  if (!(*texture_weight >= 0)) {
+    std::fprintf(stderr, "veneer simplify: --texture-weight must be >= 0\n");
+    return 2;
+  }
   if (*lambda < 0 || *lambda > 1 || *alpha <= 0 || *epsilon < 0 || (args.has("ratio") && (*ratio <= 0 || *ratio > 1))) {
     std::fprintf(stderr, "veneer simplify: --lambda must be in [0,1], --alpha > 0, --epsilon >= 0, --ratio in (0,1]\n");
     return 2;
@@ -167,6 +174,7 @@ int run_simplify(int argc, char** argv) {
   o.alpha = *alpha;
   o.epsilon = *epsilon;
   o.max_normal_angle_deg = *angle;
+  o.texture_weight = *texture_weight;
   o.weight = weight == "area" ? core::DecimateOptions::Weight::kArea : core::DecimateOptions::Weight::kUniform;
 
   core::ImportOptions io;

@@ -256,6 +256,9 @@ class Decimator {
   bool uv_ok(uint32_t t, const Candidate& c);
   uint32_t mapped(uint32_t w, Rule rule);
   void interpolate_attributes(const Candidate& c);
+  // Default mode: the texture-slide term of the ranking (decimate.h) for a candidate legal()
+  // accepted (it reads the wedge map and attributes legal() left).
+  double texture_cost(const Candidate& c) const;
   void perform(const Candidate& c, int stage);
   // The relaxation stage (decimate.h) a collapse taken in queue `pass` needed.
   int relaxation_of(const Candidate& c, size_t pass) const;
@@ -594,6 +597,24 @@ bool Decimator::uv_ok(uint32_t t, const Candidate& c) {
   return true;
 }
 
+// The closest point of p on triangle abc as barycentric weights (Ericson, Real-Time Collision
+// Detection 5.1.5); false when they are not finite.
+bool closest_weights(V3 p, V3 a, V3 b, V3 cc, double w[3]) {
+  V3 ab = b - a, ac = cc - a, ap = p - a;
+  double d1 = dot(ab, ap), d2 = dot(ac, ap);
+  V3 bp = p - b, cp = p - cc;
+  double d3 = dot(ab, bp), d4 = dot(ac, bp), d5 = dot(ab, cp), d6 = dot(ac, cp);
+  double vc = d1 * d4 - d3 * d2, vb = d5 * d2 - d1 * d6, va = d3 * d6 - d5 * d4;
+  if (d1 <= 0 && d2 <= 0) { w[0] = 1; w[1] = 0; w[2] = 0; }
+  else if (d3 >= 0 && d4 <= d3) { w[0] = 0; w[1] = 1; w[2] = 0; }
+  else if (vc <= 0 && d1 >= 0 && d3 <= 0) { double s = d1 / (d1 - d3); w[0] = 1 - s; w[1] = s; w[2] = 0; }
+  else if (d6 >= 0 && d5 <= d6) { w[0] = 0; w[1] = 0; w[2] = 1; }
+  else if (vb <= 0 && d2 >= 0 && d6 <= 0) { double s = d2 / (d2 - d6); w[0] = 1 - s; w[1] = 0; w[2] = s; }
+  else if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) { double s = (d4 - d3) / ((d4 - d3) + (d5 - d6)); w[0] = 0; w[1] = 1 - s; w[2] = s; }
+  else { double den = 1.0 / (va + vb + vc); w[1] = vb * den; w[2] = vc * den; w[0] = 1 - w[1] - w[2]; }
+  return std::isfinite(w[0] + w[1] + w[2]);
+}
+
 // Default mode: the kept wedge takes the attributes interpolated at the placement's closest
 // point on the old faces around u and v. Paper mode: those of the closer endpoint.
 void Decimator::interpolate_attributes(const Candidate& c) {
@@ -628,27 +649,14 @@ void Decimator::interpolate_attributes(const Candidate& c) {
   auto consider = [&](uint32_t t) {
     const Corners& tp = tpos_[t];
     V3 a = v3(mesh_.positions[tp[0]]), b = v3(mesh_.positions[tp[1]]), cc = v3(mesh_.positions[tp[2]]);
-    // closest point on triangle (Ericson, Real-Time Collision Detection 5.1.5)
-    V3 ab = b - a, ac = cc - a, ap = c.pos - a;
-    double d1 = dot(ab, ap), d2 = dot(ac, ap);
-    double w0, w1, w2;
-    V3 bp = c.pos - b, cp = c.pos - cc;
-    double d3 = dot(ab, bp), d4 = dot(ac, bp), d5 = dot(ab, cp), d6 = dot(ac, cp);
-    double vc = d1 * d4 - d3 * d2, vb = d5 * d2 - d1 * d6, va = d3 * d6 - d5 * d4;
-    if (d1 <= 0 && d2 <= 0) { w0 = 1; w1 = 0; w2 = 0; }
-    else if (d3 >= 0 && d4 <= d3) { w0 = 0; w1 = 1; w2 = 0; }
-    else if (vc <= 0 && d1 >= 0 && d3 <= 0) { double s = d1 / (d1 - d3); w0 = 1 - s; w1 = s; w2 = 0; }
-    else if (d6 >= 0 && d5 <= d6) { w0 = 0; w1 = 0; w2 = 1; }
-    else if (vb <= 0 && d2 >= 0 && d6 <= 0) { double s = d2 / (d2 - d6); w0 = 1 - s; w1 = 0; w2 = s; }
-    else if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) { double s = (d4 - d3) / ((d4 - d3) + (d5 - d6)); w0 = 0; w1 = 1 - s; w2 = s; }
-    else { double den = 1.0 / (va + vb + vc); w1 = vb * den; w2 = vc * den; w0 = 1 - w1 - w2; }
-    if (!std::isfinite(w0 + w1 + w2)) return;
-    V3 q = a * w0 + b * w1 + cc * w2;
+    double w[3];
+    if (!closest_weights(c.pos, a, b, cc, w)) return;
+    V3 q = a * w[0] + b * w[1] + cc * w[2];
     double dist = length(q - c.pos);
     if (dist < best) {
       best = dist;
       best_t = t;
-      bw[0] = w0, bw[1] = w1, bw[2] = w2;
+      bw[0] = w[0], bw[1] = w[1], bw[2] = w[2];
     }
   };
   for (uint32_t t : tris(u)) consider(t);
@@ -668,6 +676,68 @@ void Decimator::interpolate_attributes(const Candidate& c) {
 }
 
 
+
+double Decimator::texture_cost(const Candidate& c) const {
+  const uint32_t u = c.removed, v = c.kept;
+  const auto& uv = mesh_.uv[0];
+  const bool new_attr = c.rule == kGeneral && new_attr_wedge_ != kNone;
+  // corner k of face t after the collapse: position, UV, wedge
+  auto after = [&](uint32_t t, int k, V3* pos, double* tu, double* tv, uint32_t* wedge) {
+    const uint32_t p = tpos_[t][k];
+    uint32_t w = mesh_.triangles[t][k];
+    if (p == u)
+      for (const auto& [from, to] : wedge_map_)
+        if (from == w && to != kNone) w = to;
+    *wedge = w;
+    *pos = (p == u || p == v) ? c.pos : v3(mesh_.positions[p]);
+    if (new_attr && w == new_attr_wedge_) {
+      *tu = new_attr_[0];
+      *tv = new_attr_[1];
+    } else {
+      *tu = uv[w][0];
+      *tv = uv[w][1];
+    }
+  };
+  auto on_edge = [&](uint32_t t) {
+    bool hu = false, hv = false;
+    for (uint32_t p : tpos_[t]) hu |= p == u, hv |= p == v;
+    return hu && hv;
+  };
+  double total = 0;
+  // vertex x's old place, seen through the new faces of the chart of wedge w_new
+  auto slide = [&](uint32_t x, uint32_t w_old, uint32_t w_new, double weight) {
+    const V3 px = v3(mesh_.positions[x]);
+    double best = kInf, cost = 0;
+    auto scan = [&](uint32_t t) {
+      if (on_edge(t)) return;
+      V3 q[3];
+      double tu[3], tv[3];
+      uint32_t wd[3];
+      bool chart = false;
+      for (int k = 0; k < 3; ++k) {
+        after(t, k, &q[k], &tu[k], &tv[k], &wd[k]);
+        chart |= wd[k] == w_new;
+      }
+      double bw[3];
+      if (!chart || !closest_weights(px, q[0], q[1], q[2], bw)) return;
+      const double dist = length(q[0] * bw[0] + q[1] * bw[1] + q[2] * bw[2] - px);
+      const double a3 = length(cross(q[1] - q[0], q[2] - q[0]));
+      const double auv = std::fabs((tu[1] - tu[0]) * (tv[2] - tv[0]) - (tu[2] - tu[0]) * (tv[1] - tv[0]));
+      if (!(dist < best) || !(auv > 0) || !(a3 > 0)) return;
+      const double su = bw[0] * tu[0] + bw[1] * tu[1] + bw[2] * tu[2] - uv[w_old][0];
+      const double sv = bw[0] * tv[0] + bw[1] * tv[1] + bw[2] * tv[2] - uv[w_old][1];
+      best = dist;
+      cost = (su * su + sv * sv) * (a3 / auv);  // squared UV distance times (length per UV unit)^2
+    };
+    for (uint32_t t : tris(u)) scan(t);
+    for (uint32_t t : tris(v)) scan(t);
+    if (best < kInf && std::isfinite(cost)) total += weight * cost;
+  };
+  for (const auto& [from, to] : wedge_map_)
+    if (to != kNone) slide(u, from, to, quadric_[u].w);
+  if (new_attr) slide(v, new_attr_wedge_, new_attr_wedge_, quadric_[v].w);
+  return total / mean_weight_ * inv_diag2_;
+}
 
 int Decimator::relaxation_of(const Candidate& c, size_t pass) const {
   if (opt_.paper) return 0;
@@ -1093,6 +1163,15 @@ Status Decimator::run(DecimateResult* out) {
         continue;
       }
       if (!legal(c)) continue;
+      if (!opt_.paper && opt_.texture_weight > 0 && !mesh_.uv.empty()) {
+        // the texture term needs legal()'s wedge map: add it now and queue the entry again if
+        // that makes it dearer than the next one (it is taken when it comes up again)
+        const double full = c.cost + opt_.texture_weight * texture_cost(c);
+        if (full > e.cost * (1 + 1e-9) + 1e-300) {
+          push({full, e.edge, e.serial});
+          continue;
+        }
+      }
       const int stage = relaxation_of(c, s);
       perform(c, stage);
       out->stage_reached = std::max(out->stage_reached, stage);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "core/decimate.h"
 #include "core/io/import.h"
@@ -188,6 +189,59 @@ TEST(Decimate, AreaWeightBeatsUniformWeightOnSliverHeavyModel) {
   ASSERT_LE(std::max(ra.faces_out, ru.faces_out) - std::min(ra.faces_out, ru.faces_out), 2u);
   double ea = max_distance(a.mesh, ra.asset.mesh), eu = max_distance(a.mesh, ru.asset.mesh);
   EXPECT_LT(ea, eu) << "area " << ea << " uniform " << eu;
+}
+
+// The texture term of the default mode's ranking: on a flat plane every collapse is free
+// geometrically, so only the texture term can keep a non-affine UV map where it was.
+double mean_uv_error_on_plane(const Asset& original, const core::Mesh& out) {
+  double sum = 0;
+  int n = 0;
+  const core::Mesh& m = original.mesh;
+  for (size_t w = 0; w < m.wedge_count(); ++w) {
+    const core::Vec3& p = m.positions[m.wedge_position[w]];
+    // the output triangle containing p (2D, the plane is z = 0)
+    for (const core::Tri& t : out.triangles) {
+      core::Vec3 a = out.positions[out.wedge_position[t[0]]], b = out.positions[out.wedge_position[t[1]]],
+                 c = out.positions[out.wedge_position[t[2]]];
+      double det = (double(b[0]) - a[0]) * (double(c[1]) - a[1]) - (double(c[0]) - a[0]) * (double(b[1]) - a[1]);
+      if (std::fabs(det) < 1e-12) continue;
+      double l1 = ((double(p[0]) - a[0]) * (double(c[1]) - a[1]) - (double(c[0]) - a[0]) * (double(p[1]) - a[1])) / det;
+      double l2 = ((double(b[0]) - a[0]) * (double(p[1]) - a[1]) - (double(p[0]) - a[0]) * (double(b[1]) - a[1])) / det;
+      double l0 = 1 - l1 - l2;
+      if (l0 < -1e-6 || l1 < -1e-6 || l2 < -1e-6) continue;
+      double u = l0 * out.uv[0][t[0]][0] + l1 * out.uv[0][t[1]][0] + l2 * out.uv[0][t[2]][0];
+      double v = l0 * out.uv[0][t[0]][1] + l1 * out.uv[0][t[1]][1] + l2 * out.uv[0][t[2]][1];
+      sum += std::hypot(u - m.uv[0][w][0], v - m.uv[0][w][1]);
+      ++n;
+      break;
+    }
+  }
+  return n ? sum / n : 1e9;
+}
+
+TEST(Decimate, TextureTermKeepsANonAffineTextureInPlaceWhereGeometryCostsNothing) {
+  Asset a = test::make_grid(24);
+  for (size_t w = 0; w < a.mesh.wedge_count(); ++w) {
+    float x = a.mesh.positions[a.mesh.wedge_position[w]][0];
+    a.mesh.uv[0][w][0] = x * x * x;  // stretched along x, affine along y
+  }
+  DecimateOptions o;
+  o.target_faces = a.mesh.triangle_count() / 5;
+  o.texture_weight = 0;
+  auto geometric = core::decimate(a, o);
+  o.texture_weight = 0.3;
+  auto textured = core::decimate(a, o);
+  ASSERT_TRUE(geometric.is_ok() && textured.is_ok());
+  EXPECT_EQ(textured->faces_out, geometric->faces_out);
+  double e0 = mean_uv_error_on_plane(a, geometric->asset.mesh), e1 = mean_uv_error_on_plane(a, textured->asset.mesh);
+  EXPECT_LT(e1, 0.5 * e0) << "mean UV error at the input's vertices: geometry only " << e0 << ", with the texture term " << e1;
+  // paper mode ignores the weight
+  o.paper = true;
+  auto p1 = core::decimate(a, o);
+  o.texture_weight = 0;
+  auto p0 = core::decimate(a, o);
+  ASSERT_TRUE(p0.is_ok() && p1.is_ok());
+  EXPECT_EQ(p0->asset.mesh.triangles, p1->asset.mesh.triangles);
 }
 
 TEST(Decimate, UndoLogRestoresTheInputExactly) {
