@@ -256,9 +256,9 @@ class Decimator {
   bool uv_ok(uint32_t t, const Candidate& c);
   uint32_t mapped(uint32_t w, Rule rule);
   void interpolate_attributes(const Candidate& c);
-  // Default mode: the texture-slide term of the ranking (decimate.h) for a candidate legal()
-  // accepted (it reads the wedge map and attributes legal() left).
-  double texture_cost(const Candidate& c) const;
+  // Default mode: the attribute terms of the ranking (decimate.h) for a candidate legal()
+  // accepted (they read the wedge map and attributes legal() left).
+  double attribute_cost(const Candidate& c) const;
   void perform(const Candidate& c, int stage);
   // The relaxation stage (decimate.h) a collapse taken in queue `pass` needed.
   int relaxation_of(const Candidate& c, size_t pass) const;
@@ -677,12 +677,15 @@ void Decimator::interpolate_attributes(const Candidate& c) {
 
 
 
-double Decimator::texture_cost(const Candidate& c) const {
+double Decimator::attribute_cost(const Candidate& c) const {
   const uint32_t u = c.removed, v = c.kept;
-  const auto& uv = mesh_.uv[0];
+  const bool use_uv = opt_.texture_weight > 0 && !mesh_.uv.empty();
+  const bool use_normal = opt_.normal_weight > 0 && mesh_.has_normals();
+  if (!use_uv && !use_normal) return 0;
+  const size_t ni = 2 * mesh_.uv.size();  // the normal's place in new_attr_
   const bool new_attr = c.rule == kGeneral && new_attr_wedge_ != kNone;
-  // corner k of face t after the collapse: position, UV, wedge
-  auto after = [&](uint32_t t, int k, V3* pos, double* tu, double* tv, uint32_t* wedge) {
+  // corner k of face t after the collapse: position and wedge
+  auto after = [&](uint32_t t, int k, V3* pos, uint32_t* wedge) {
     const uint32_t p = tpos_[t][k];
     uint32_t w = mesh_.triangles[t][k];
     if (p == u)
@@ -690,13 +693,12 @@ double Decimator::texture_cost(const Candidate& c) const {
         if (from == w && to != kNone) w = to;
     *wedge = w;
     *pos = (p == u || p == v) ? c.pos : v3(mesh_.positions[p]);
-    if (new_attr && w == new_attr_wedge_) {
-      *tu = new_attr_[0];
-      *tv = new_attr_[1];
-    } else {
-      *tu = uv[w][0];
-      *tv = uv[w][1];
-    }
+  };
+  // attribute i of wedge w after the collapse
+  auto attr = [&](uint32_t w, size_t i) -> double {
+    if (new_attr && w == new_attr_wedge_) return new_attr_[i];
+    if (i < ni) return mesh_.uv[i / 2][w][i % 2];
+    return mesh_.normal[w][i - ni];
   };
   auto on_edge = [&](uint32_t t) {
     bool hu = false, hv = false;
@@ -704,38 +706,55 @@ double Decimator::texture_cost(const Candidate& c) const {
     return hu && hv;
   };
   double total = 0;
-  // vertex x's old place, seen through the new faces of the chart of wedge w_new
-  auto slide = [&](uint32_t x, uint32_t w_old, uint32_t w_new, double weight) {
+  // vertex x's old place seen through the closest new face of the chart of wedge w_new: how far
+  // the texture slid (UV distance times the face's length per UV unit) and how much the normal
+  // turned (times the face's size), squared
+  auto deviation = [&](uint32_t x, uint32_t w_old, uint32_t w_new, double weight) {
     const V3 px = v3(mesh_.positions[x]);
     double best = kInf, cost = 0;
     auto scan = [&](uint32_t t) {
       if (on_edge(t)) return;
       V3 q[3];
-      double tu[3], tv[3];
       uint32_t wd[3];
       bool chart = false;
       for (int k = 0; k < 3; ++k) {
-        after(t, k, &q[k], &tu[k], &tv[k], &wd[k]);
+        after(t, k, &q[k], &wd[k]);
         chart |= wd[k] == w_new;
       }
       double bw[3];
       if (!chart || !closest_weights(px, q[0], q[1], q[2], bw)) return;
       const double dist = length(q[0] * bw[0] + q[1] * bw[1] + q[2] * bw[2] - px);
-      const double a3 = length(cross(q[1] - q[0], q[2] - q[0]));
-      const double auv = std::fabs((tu[1] - tu[0]) * (tv[2] - tv[0]) - (tu[2] - tu[0]) * (tv[1] - tv[0]));
-      if (!(dist < best) || !(auv > 0) || !(a3 > 0)) return;
-      const double su = bw[0] * tu[0] + bw[1] * tu[1] + bw[2] * tu[2] - uv[w_old][0];
-      const double sv = bw[0] * tv[0] + bw[1] * tv[1] + bw[2] * tv[2] - uv[w_old][1];
+      const double a3 = length(cross(q[1] - q[0], q[2] - q[0]));  // twice the face's area
+      if (!(dist < best) || !(a3 > 0)) return;
+      double here = 0;
+      if (use_uv) {
+        double tu[3], tv[3];
+        for (int k = 0; k < 3; ++k) tu[k] = attr(wd[k], 0), tv[k] = attr(wd[k], 1);
+        const double auv = std::fabs((tu[1] - tu[0]) * (tv[2] - tv[0]) - (tu[2] - tu[0]) * (tv[1] - tv[0]));
+        if (auv > 0) {
+          const double su = bw[0] * tu[0] + bw[1] * tu[1] + bw[2] * tu[2] - mesh_.uv[0][w_old][0];
+          const double sv = bw[0] * tv[0] + bw[1] * tv[1] + bw[2] * tv[2] - mesh_.uv[0][w_old][1];
+          here += opt_.texture_weight * (su * su + sv * sv) * (a3 / auv);
+        }
+      }
+      if (use_normal) {
+        double dn = 0;
+        for (size_t k = 0; k < 3; ++k) {
+          const double n = bw[0] * attr(wd[0], ni + k) + bw[1] * attr(wd[1], ni + k) + bw[2] * attr(wd[2], ni + k);
+          dn += (n - mesh_.normal[w_old][k]) * (n - mesh_.normal[w_old][k]);
+        }
+        here += opt_.normal_weight * dn * a3;
+      }
       best = dist;
-      cost = (su * su + sv * sv) * (a3 / auv);  // squared UV distance times (length per UV unit)^2
+      cost = here;
     };
     for (uint32_t t : tris(u)) scan(t);
     for (uint32_t t : tris(v)) scan(t);
     if (best < kInf && std::isfinite(cost)) total += weight * cost;
   };
   for (const auto& [from, to] : wedge_map_)
-    if (to != kNone) slide(u, from, to, quadric_[u].w);
-  if (new_attr) slide(v, new_attr_wedge_, new_attr_wedge_, quadric_[v].w);
+    if (to != kNone) deviation(u, from, to, quadric_[u].w);
+  if (new_attr) deviation(v, new_attr_wedge_, new_attr_wedge_, quadric_[v].w);
   return total / mean_weight_ * inv_diag2_;
 }
 
@@ -1163,10 +1182,10 @@ Status Decimator::run(DecimateResult* out) {
         continue;
       }
       if (!legal(c)) continue;
-      if (!opt_.paper && opt_.texture_weight > 0 && !mesh_.uv.empty()) {
-        // the texture term needs legal()'s wedge map: add it now and queue the entry again if
-        // that makes it dearer than the next one (it is taken when it comes up again)
-        const double full = c.cost + opt_.texture_weight * texture_cost(c);
+      if (!opt_.paper) {
+        // the attribute terms need legal()'s wedge map: add them now and queue the entry again
+        // if that makes it dearer than the next one (it is taken when it comes up again)
+        const double full = c.cost + attribute_cost(c);
         if (full > e.cost * (1 + 1e-9) + 1e-300) {
           push({full, e.edge, e.serial});
           continue;

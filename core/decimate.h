@@ -44,12 +44,15 @@
 //            place; wedges no edge face carries over move with their corners (the seam changes
 //            shape, still without flipped or identical-UV triangles) and face normals may turn
 //            by up to 135 degrees (boxes and other low-poly parts can then lose corners)
-// The ranking adds to the distance a texture-slide term: for each wedge of the removed vertex
-// (and of the kept one when its attributes change), the UV (first set) the new fan shows at that
-// vertex's old place minus its own UV, times the found triangle's object-space length per UV
-// unit: the distance a texture feature moves, squared and area-weighted like E_shape, times
-// texture_weight. Flat regions, which cost nothing geometrically, then keep the triangles their
-// texture needs (0.3 measured best over the furniture set; docs/bench/peers.md).
+// The ranking adds to the distance two attribute terms, measured for each wedge of the removed
+// vertex (and of the kept one when its attributes change) at that vertex's old place, through
+// the closest new face of its chart: the texture slide (the UV of the first set there minus the
+// wedge's own, times the face's object-space length per UV unit: how far a texture feature
+// moves) and the normal turn (the interpolated normal minus the wedge's own, times the face's
+// size), squared, area-weighted like E_shape and scaled by texture_weight and normal_weight.
+// Flat regions, which cost nothing geometrically, then keep the triangles their texture and
+// their soft normals need (0.3 and 0.003 measured best over the furniture set, by the geometric
+// mean of veneer eval's RMS; docs/bench/peers.md).
 // Stages 0-3 share one queue ranked by distance, so a relaxed collapse is taken exactly when it
 // is the cheapest change left; stage 4 only starts when that queue is empty. (Exhausting each
 // stage before the next, the literal reading of "relax in steps", spends large collapses of an
@@ -78,9 +81,10 @@ struct DecimateOptions {
   double epsilon = 0.1;
   enum class Weight { kArea, kUniform } weight = Weight::kArea;  // w(S) = S or w(S) = 1
   double max_normal_angle_deg = 80;  // largest turn of a face normal a collapse may cause
-  // Default mode: weight of the texture-slide term in the ranking (see above); 0 ranks by
-  // geometry alone. Ignored in paper mode.
+  // Default mode: weights of the texture-slide and normal-turn terms in the ranking (see
+  // above); 0 and 0 rank by geometry alone. Ignored in paper mode.
   double texture_weight = 0.3;
+  double normal_weight = 0.003;
   // Called now and then with the fraction done (0..1); return false to cancel.
   std::function<bool(double)> progress;
 };

@@ -228,6 +228,7 @@ TEST(Decimate, TextureTermKeepsANonAffineTextureInPlaceWhereGeometryCostsNothing
   DecimateOptions o;
   o.target_faces = a.mesh.triangle_count() / 5;
   o.texture_weight = 0;
+  o.normal_weight = 0;  // the grid's normals are all the same anyway
   auto geometric = core::decimate(a, o);
   o.texture_weight = 0.3;
   auto textured = core::decimate(a, o);
@@ -242,6 +243,56 @@ TEST(Decimate, TextureTermKeepsANonAffineTextureInPlaceWhereGeometryCostsNothing
   auto p0 = core::decimate(a, o);
   ASSERT_TRUE(p0.is_ok() && p1.is_ok());
   EXPECT_EQ(p0->asset.mesh.triangles, p1->asset.mesh.triangles);
+}
+
+// The normal-turn term: a flat panel whose normals bend (soft shading authored on a box) keeps
+// the vertices that carry the bend.
+TEST(Decimate, NormalTermKeepsSoftNormalsOnAFlatPanel) {
+  Asset a = test::make_grid(24);
+  for (size_t w = 0; w < a.mesh.wedge_count(); ++w) {
+    float x = a.mesh.positions[a.mesh.wedge_position[w]][0];
+    float nx = 0.8f * x * x * x * x;  // bends only near one side
+    float l = std::sqrt(nx * nx + 1.f);
+    a.mesh.normal[w] = {nx / l, 0.f, 1.f / l};
+  }
+  auto mean_normal_error = [&](const core::Mesh& out) {
+    // at every input vertex: the normal the output interpolates there (2D point location)
+    double sum = 0;
+    int n = 0;
+    for (size_t w = 0; w < a.mesh.wedge_count(); ++w) {
+      const core::Vec3& p = a.mesh.positions[a.mesh.wedge_position[w]];
+      for (const core::Tri& t : out.triangles) {
+        core::Vec3 q0 = out.positions[out.wedge_position[t[0]]], q1 = out.positions[out.wedge_position[t[1]]],
+                   q2 = out.positions[out.wedge_position[t[2]]];
+        double det = (double(q1[0]) - q0[0]) * (double(q2[1]) - q0[1]) - (double(q2[0]) - q0[0]) * (double(q1[1]) - q0[1]);
+        if (std::fabs(det) < 1e-12) continue;
+        double l1 = ((double(p[0]) - q0[0]) * (double(q2[1]) - q0[1]) - (double(q2[0]) - q0[0]) * (double(p[1]) - q0[1])) / det;
+        double l2 = ((double(q1[0]) - q0[0]) * (double(p[1]) - q0[1]) - (double(p[0]) - q0[0]) * (double(q1[1]) - q0[1])) / det;
+        double l0 = 1 - l1 - l2;
+        if (l0 < -1e-6 || l1 < -1e-6 || l2 < -1e-6) continue;
+        double d = 0;
+        for (int k = 0; k < 3; ++k) {
+          double v = l0 * out.normal[t[0]][k] + l1 * out.normal[t[1]][k] + l2 * out.normal[t[2]][k];
+          d += (v - a.mesh.normal[w][k]) * (v - a.mesh.normal[w][k]);
+        }
+        sum += std::sqrt(d);
+        ++n;
+        break;
+      }
+    }
+    return n ? sum / n : 1e9;
+  };
+  DecimateOptions o;
+  o.target_faces = a.mesh.triangle_count() / 5;
+  o.texture_weight = 0;  // UVs are affine here: only the normals tell collapses apart
+  o.normal_weight = 0;
+  auto geometric = core::decimate(a, o);
+  o.normal_weight = 0.003;
+  auto shaded = core::decimate(a, o);
+  ASSERT_TRUE(geometric.is_ok() && shaded.is_ok());
+  EXPECT_EQ(shaded->faces_out, geometric->faces_out);
+  double e0 = mean_normal_error(geometric->asset.mesh), e1 = mean_normal_error(shaded->asset.mesh);
+  EXPECT_LT(e1, 0.5 * e0) << "mean normal error at the input's vertices: geometry only " << e0 << ", with the normal term " << e1;
 }
 
 TEST(Decimate, UndoLogRestoresTheInputExactly) {
