@@ -183,6 +183,7 @@ TEST(ProtoGolden, GridEncodesToTheV1GoldenBytes) {
   const std::string manifest_text = g.enc.manifest.dump(1);
   if (std::getenv("VENEER_UPDATE_GOLDEN")) {
     for (size_t i = 0; i < g.files.size(); ++i) write_bytes(golden_name(i), g.files[i]);
+    for (size_t i = g.files.size(); test::exists(golden_name(i)); ++i) std::remove(golden_name(i).c_str());  // stale
     write_bytes(manifest_path, {manifest_text.begin(), manifest_text.end()});
     GTEST_SKIP() << "golden files rewritten";
   }
