@@ -138,7 +138,8 @@ struct HeapEntry {
   uint32_t serial;
 };
 constexpr uint32_t kReversed = 0x80000000u;
-constexpr uint32_t kMaxSerial = 0x7ffffff0u;
+constexpr uint32_t kPriced = 0x40000000u;  // the cost includes the attribute terms (default mode)
+constexpr uint32_t kMaxSerial = 0x3ffffff0u;
 
 // A 4-ary min-heap on cost: half the levels of a binary heap and the four children of a node
 // side by side in memory, which matters since most of a pop is waiting for cache misses.
@@ -159,6 +160,7 @@ class CostHeap {
     }
     h_[i] = e;
   }
+  double min_cost() const { return h_.empty() ? kInf : h_.front().cost; }
   HeapEntry pop() {
     HeapEntry top = h_.front();
     HeapEntry last = h_.back();
@@ -251,7 +253,10 @@ class Decimator {
   void classify_vertices(DecimateResult* out);
   Candidate evaluate(uint32_t a, uint32_t b, const Stage& st) const;
   Candidate evaluate_direction(uint32_t removed, uint32_t kept, Rule rule, const Stage& st) const;
-  bool legal(const Candidate& c);
+  // Whether collapse c keeps the mesh valid. With `priced` (default mode, attribute terms on),
+  // first sets *priced to c.cost plus the attribute terms and, when that exceeds `bound`, returns
+  // true without the remaining tests: the caller queues c again at that cost.
+  bool legal(const Candidate& c, double bound = kInf, double* priced = nullptr);
   bool geometry_ok(uint32_t t, uint32_t u, uint32_t v, V3 pnew) const;
   bool uv_ok(uint32_t t, const Candidate& c);
   uint32_t mapped(uint32_t w, Rule rule);
@@ -458,7 +463,7 @@ double uv_area(const Vec2& a, const Vec2& b, const Vec2& c) {
   return 0.5 * ((double(b[0]) - a[0]) * (double(c[1]) - a[1]) - (double(b[1]) - a[1]) * (double(c[0]) - a[0]));
 }
 
-bool Decimator::legal(const Candidate& c) {
+bool Decimator::legal(const Candidate& c, double bound, double* priced) {
   const uint32_t u = c.removed, v = c.kept;
   uint32_t ef[3];
   int nef;
@@ -513,6 +518,12 @@ bool Decimator::legal(const Candidate& c) {
   rehome_.clear();
   if (c.rule == kGeneral) interpolate_attributes(c);
   else new_attr_wedge_ = kNone;
+  if (priced) {
+    // the attribute terms of the ranking: when they make this collapse dearer than `bound`
+    // (the next entry's cost at most), the caller queues it again at *priced instead
+    *priced = c.cost + attribute_cost(c);
+    if (*priced > bound) return true;
+  }
   for (uint32_t t : tris(u))
     if (!on_edge(t) && !uv_ok(t, c)) return false;
   if (c.rule == kGeneral)
@@ -684,73 +695,82 @@ double Decimator::attribute_cost(const Candidate& c) const {
   if (!use_uv && !use_normal) return 0;
   const size_t ni = 2 * mesh_.uv.size();  // the normal's place in new_attr_
   const bool new_attr = c.rule == kGeneral && new_attr_wedge_ != kNone;
-  // corner k of face t after the collapse: position and wedge
-  auto after = [&](uint32_t t, int k, V3* pos, uint32_t* wedge) {
-    const uint32_t p = tpos_[t][k];
-    uint32_t w = mesh_.triangles[t][k];
-    if (p == u)
-      for (const auto& [from, to] : wedge_map_)
-        if (from == w && to != kNone) w = to;
-    *wedge = w;
-    *pos = (p == u || p == v) ? c.pos : v3(mesh_.positions[p]);
-  };
   // attribute i of wedge w after the collapse
   auto attr = [&](uint32_t w, size_t i) -> double {
     if (new_attr && w == new_attr_wedge_) return new_attr_[i];
     if (i < ni) return mesh_.uv[i / 2][w][i % 2];
     return mesh_.normal[w][i - ni];
   };
-  auto on_edge = [&](uint32_t t) {
-    bool hu = false, hv = false;
-    for (uint32_t p : tpos_[t]) hu |= p == u, hv |= p == v;
-    return hu && hv;
+  // the faces around the collapse as they will be (the two on the edge go)
+  struct Face {
+    V3 q[3];
+    uint32_t w[3];
+    double a3;  // twice the area
   };
+  Face faces[64];
+  size_t nf = 0;
+  auto add = [&](uint32_t t) {
+    const Corners& tp = tpos_[t];
+    bool hu = false, hv = false;
+    for (uint32_t p : tp) hu |= p == u, hv |= p == v;
+    if ((hu && hv) || nf == 64) return;
+    Face& f = faces[nf];
+    for (int k = 0; k < 3; ++k) {
+      uint32_t w = mesh_.triangles[t][k];
+      if (tp[k] == u)
+        for (const auto& [from, to] : wedge_map_)
+          if (from == w && to != kNone) w = to;
+      f.w[k] = w;
+      f.q[k] = (tp[k] == u || tp[k] == v) ? c.pos : v3(mesh_.positions[tp[k]]);
+    }
+    f.a3 = length(cross(f.q[1] - f.q[0], f.q[2] - f.q[0]));
+    if (f.a3 > 0) ++nf;
+  };
+  for (uint32_t t : tris(u)) add(t);
+  if (c.rule == kGeneral)  // v's own faces change only when v moves
+    for (uint32_t t : tris(v)) add(t);
   double total = 0;
   // vertex x's old place seen through the closest new face of the chart of wedge w_new: how far
   // the texture slid (UV distance times the face's length per UV unit) and how much the normal
   // turned (times the face's size), squared
   auto deviation = [&](uint32_t x, uint32_t w_old, uint32_t w_new, double weight) {
     const V3 px = v3(mesh_.positions[x]);
-    double best = kInf, cost = 0;
-    auto scan = [&](uint32_t t) {
-      if (on_edge(t)) return;
-      V3 q[3];
-      uint32_t wd[3];
-      bool chart = false;
-      for (int k = 0; k < 3; ++k) {
-        after(t, k, &q[k], &wd[k]);
-        chart |= wd[k] == w_new;
-      }
+    double best = kInf, bw_best[3] = {0, 0, 0};
+    const Face* found = nullptr;
+    for (size_t i = 0; i < nf; ++i) {
+      const Face& f = faces[i];
+      if (f.w[0] != w_new && f.w[1] != w_new && f.w[2] != w_new) continue;
       double bw[3];
-      if (!chart || !closest_weights(px, q[0], q[1], q[2], bw)) return;
-      const double dist = length(q[0] * bw[0] + q[1] * bw[1] + q[2] * bw[2] - px);
-      const double a3 = length(cross(q[1] - q[0], q[2] - q[0]));  // twice the face's area
-      if (!(dist < best) || !(a3 > 0)) return;
-      double here = 0;
-      if (use_uv) {
-        double tu[3], tv[3];
-        for (int k = 0; k < 3; ++k) tu[k] = attr(wd[k], 0), tv[k] = attr(wd[k], 1);
-        const double auv = std::fabs((tu[1] - tu[0]) * (tv[2] - tv[0]) - (tu[2] - tu[0]) * (tv[1] - tv[0]));
-        if (auv > 0) {
-          const double su = bw[0] * tu[0] + bw[1] * tu[1] + bw[2] * tu[2] - mesh_.uv[0][w_old][0];
-          const double sv = bw[0] * tv[0] + bw[1] * tv[1] + bw[2] * tv[2] - mesh_.uv[0][w_old][1];
-          here += opt_.texture_weight * (su * su + sv * sv) * (a3 / auv);
-        }
-      }
-      if (use_normal) {
-        double dn = 0;
-        for (size_t k = 0; k < 3; ++k) {
-          const double n = bw[0] * attr(wd[0], ni + k) + bw[1] * attr(wd[1], ni + k) + bw[2] * attr(wd[2], ni + k);
-          dn += (n - mesh_.normal[w_old][k]) * (n - mesh_.normal[w_old][k]);
-        }
-        here += opt_.normal_weight * dn * a3;
-      }
+      if (!closest_weights(px, f.q[0], f.q[1], f.q[2], bw)) continue;
+      const double dist = length(f.q[0] * bw[0] + f.q[1] * bw[1] + f.q[2] * bw[2] - px);
+      if (!(dist < best)) continue;
       best = dist;
-      cost = here;
-    };
-    for (uint32_t t : tris(u)) scan(t);
-    for (uint32_t t : tris(v)) scan(t);
-    if (best < kInf && std::isfinite(cost)) total += weight * cost;
+      found = &f;
+      bw_best[0] = bw[0], bw_best[1] = bw[1], bw_best[2] = bw[2];
+    }
+    if (!found) return;
+    const Face& f = *found;
+    const double* bw = bw_best;
+    double cost = 0;
+    if (use_uv) {
+      double tu[3], tv[3];
+      for (int k = 0; k < 3; ++k) tu[k] = attr(f.w[k], 0), tv[k] = attr(f.w[k], 1);
+      const double auv = std::fabs((tu[1] - tu[0]) * (tv[2] - tv[0]) - (tu[2] - tu[0]) * (tv[1] - tv[0]));
+      if (auv > 0) {
+        const double su = bw[0] * tu[0] + bw[1] * tu[1] + bw[2] * tu[2] - mesh_.uv[0][w_old][0];
+        const double sv = bw[0] * tv[0] + bw[1] * tv[1] + bw[2] * tv[2] - mesh_.uv[0][w_old][1];
+        cost += opt_.texture_weight * (su * su + sv * sv) * (f.a3 / auv);
+      }
+    }
+    if (use_normal) {
+      double dn = 0;
+      for (size_t k = 0; k < 3; ++k) {
+        const double n = bw[0] * attr(f.w[0], ni + k) + bw[1] * attr(f.w[1], ni + k) + bw[2] * attr(f.w[2], ni + k);
+        dn += (n - mesh_.normal[w_old][k]) * (n - mesh_.normal[w_old][k]);
+      }
+      cost += opt_.normal_weight * dn * f.a3;
+    }
+    if (std::isfinite(cost)) total += weight * cost;
   };
   for (const auto& [from, to] : wedge_map_)
     if (to != kNone) deviation(u, from, to, quadric_[u].w);
@@ -916,7 +936,7 @@ bool Decimator::entry_edge(const HeapEntry& e, uint32_t* a, uint32_t* b) const {
   if (c[0] == kNone) return false;  // the triangle went: a collapse at one of its corners
   const uint32_t k = e.edge % 3;
   uint32_t x = c[k], y = c[k == 2 ? 0 : k + 1];
-  const uint32_t serial = e.serial & ~kReversed;
+  const uint32_t serial = e.serial & ~(kReversed | kPriced);
   if (serial < last_push_[x] || serial < last_push_[y]) return false;  // re-scored since
   if (e.serial & kReversed) std::swap(x, y);
   *a = x;
@@ -1165,6 +1185,8 @@ Status Decimator::run(DecimateResult* out) {
   push_all(Stage{kInf, 2.0, !opt_.paper, false, opt_.max_normal_angle_deg});
   max_shape_ = pushed_max_shape_ > 0 ? pushed_max_shape_ : kInf;
 
+  const bool attribute_terms = !opt_.paper && ((opt_.texture_weight > 0 && !mesh_.uv.empty()) ||
+                                               (opt_.normal_weight > 0 && mesh_.has_normals()));
   size_t steps = 0, total = nt > opt_.target_faces ? nt - opt_.target_faces : 0;
   out->stop = StopReason::kTargetReached;
   for (size_t s = 0; s < stages.size() && faces_ > opt_.target_faces; ++s) {
@@ -1178,18 +1200,21 @@ Status Decimator::run(DecimateResult* out) {
       Candidate c = evaluate(a, b, st);
       if (!(c.cost < kInf)) continue;
       if (c.cost > e.cost + 1e-9 * std::fabs(e.cost) + 1e-300) {
-        push({c.cost, e.edge, e.serial});  // its cost went up since it was queued
+        push({c.cost, e.edge, e.serial & ~kPriced});  // its cost went up since it was queued: price it again
         continue;
       }
-      if (!legal(c)) continue;
-      if (!opt_.paper) {
-        // the attribute terms need legal()'s wedge map: add them now and queue the entry again
-        // if that makes it dearer than the next one (it is taken when it comes up again)
-        const double full = c.cost + attribute_cost(c);
-        if (full > e.cost * (1 + 1e-9) + 1e-300) {
-          push({full, e.edge, e.serial});
-          continue;
-        }
+      // default mode: the attribute terms need legal()'s wedge map, so an entry is first queued
+      // at its geometric cost and priced when it comes up; if the price makes it dearer than
+      // queued it goes back marked as priced, and is taken when it comes up again
+      // (it is still the cheapest when no queued entry, at the costs they were queued at, is
+      // cheaper than its price)
+      const bool price = attribute_terms && !(e.serial & kPriced);
+      const double bound = heap_.min_cost();
+      double priced = c.cost;
+      if (!legal(c, bound, price ? &priced : nullptr)) continue;
+      if (price && priced > bound) {
+        push({priced, e.edge, e.serial | kPriced});
+        continue;
       }
       const int stage = relaxation_of(c, s);
       perform(c, stage);
