@@ -775,7 +775,11 @@ double Decimator::attribute_cost(const Candidate& c) const {
   for (const auto& [from, to] : wedge_map_)
     if (to != kNone) deviation(u, from, to, quadric_[u].w);
   if (new_attr) deviation(v, new_attr_wedge_, new_attr_wedge_, quadric_[v].w);
-  return total / mean_weight_ * inv_diag2_;
+  // below the equivalent of moving an average vertex by 1e-5 of the diagonal the terms are
+  // noise (interpolated normals renormalised, float UVs); counting them would only re-queue
+  // entries in flat regions without changing which collapse is taken
+  const double a = total / mean_weight_ * inv_diag2_;
+  return a < 1e-10 ? 0 : a;
 }
 
 int Decimator::relaxation_of(const Candidate& c, size_t pass) const {

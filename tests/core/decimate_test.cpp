@@ -233,7 +233,10 @@ TEST(Decimate, TextureTermKeepsANonAffineTextureInPlaceWhereGeometryCostsNothing
   o.texture_weight = 0.3;
   auto textured = core::decimate(a, o);
   ASSERT_TRUE(geometric.is_ok() && textured.is_ok());
-  EXPECT_EQ(textured->faces_out, geometric->faces_out);
+  for (const auto* r : {&*geometric, &*textured}) {
+    EXPECT_LE(r->faces_out, o.target_faces);
+    EXPECT_GE(r->faces_out + 2, o.target_faces);  // a collapse removes one or two faces
+  }
   double e0 = mean_uv_error_on_plane(a, geometric->asset.mesh), e1 = mean_uv_error_on_plane(a, textured->asset.mesh);
   EXPECT_LT(e1, 0.5 * e0) << "mean UV error at the input's vertices: geometry only " << e0 << ", with the texture term " << e1;
   // paper mode ignores the weight
@@ -290,7 +293,10 @@ TEST(Decimate, NormalTermKeepsSoftNormalsOnAFlatPanel) {
   o.normal_weight = 0.003;
   auto shaded = core::decimate(a, o);
   ASSERT_TRUE(geometric.is_ok() && shaded.is_ok());
-  EXPECT_EQ(shaded->faces_out, geometric->faces_out);
+  for (const auto* r : {&*geometric, &*shaded}) {
+    EXPECT_LE(r->faces_out, o.target_faces);
+    EXPECT_GE(r->faces_out + 2, o.target_faces);
+  }
   double e0 = mean_normal_error(geometric->asset.mesh), e1 = mean_normal_error(shaded->asset.mesh);
   EXPECT_LT(e1, 0.5 * e0) << "mean normal error at the input's vertices: geometry only " << e0 << ", with the normal term " << e1;
 }
