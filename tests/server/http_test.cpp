@@ -548,6 +548,8 @@ TEST(Http, RestartAfterACrashRebuildsTheModel) {
     std::ifstream f(md + "/manifest.json");
     std::string after((std::istreambuf_iterator<char>(f)), {});
     EXPECT_EQ(json::parse(after), json::parse(manifest_before)) << "a rebuild is deterministic";
+    // the build removes its status file right after the manifest makes the model visible
+    for (int i = 0; i < 100 && fs::exists(md + "/status.json"); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
     EXPECT_FALSE(fs::exists(md + "/status.json"));
     auto original = core::import_memory(body, core::FileFormat::kGlb, {});
     check_model(c, id, *original);
