@@ -191,6 +191,24 @@ TEST(Decimate, AreaWeightBeatsUniformWeightOnSliverHeavyModel) {
   EXPECT_LT(ea, eu) << "area " << ea << " uniform " << eu;
 }
 
+// The face of `out` (a mesh in the plane z = 0) that holds point p, with p's barycentric
+// weights in it; false when none does.
+bool locate_on_plane(const core::Mesh& out, const core::Vec3& p, core::Tri* face, double w[3]) {
+  for (const core::Tri& t : out.triangles) {
+    core::Vec3 a = out.positions[out.wedge_position[t[0]]], b = out.positions[out.wedge_position[t[1]]],
+               c = out.positions[out.wedge_position[t[2]]];
+    double det = (double(b[0]) - a[0]) * (double(c[1]) - a[1]) - (double(c[0]) - a[0]) * (double(b[1]) - a[1]);
+    if (std::fabs(det) < 1e-12) continue;
+    w[1] = ((double(p[0]) - a[0]) * (double(c[1]) - a[1]) - (double(c[0]) - a[0]) * (double(p[1]) - a[1])) / det;
+    w[2] = ((double(b[0]) - a[0]) * (double(p[1]) - a[1]) - (double(p[0]) - a[0]) * (double(b[1]) - a[1])) / det;
+    w[0] = 1 - w[1] - w[2];
+    if (w[0] < -1e-6 || w[1] < -1e-6 || w[2] < -1e-6) continue;
+    *face = t;
+    return true;
+  }
+  return false;
+}
+
 // The texture term of the default mode's ranking: on a flat plane every collapse is free
 // geometrically, so only the texture term can keep a non-affine UV map where it was.
 double mean_uv_error_on_plane(const Asset& original, const core::Mesh& out) {
@@ -198,23 +216,13 @@ double mean_uv_error_on_plane(const Asset& original, const core::Mesh& out) {
   int n = 0;
   const core::Mesh& m = original.mesh;
   for (size_t w = 0; w < m.wedge_count(); ++w) {
-    const core::Vec3& p = m.positions[m.wedge_position[w]];
-    // the output triangle containing p (2D, the plane is z = 0)
-    for (const core::Tri& t : out.triangles) {
-      core::Vec3 a = out.positions[out.wedge_position[t[0]]], b = out.positions[out.wedge_position[t[1]]],
-                 c = out.positions[out.wedge_position[t[2]]];
-      double det = (double(b[0]) - a[0]) * (double(c[1]) - a[1]) - (double(c[0]) - a[0]) * (double(b[1]) - a[1]);
-      if (std::fabs(det) < 1e-12) continue;
-      double l1 = ((double(p[0]) - a[0]) * (double(c[1]) - a[1]) - (double(c[0]) - a[0]) * (double(p[1]) - a[1])) / det;
-      double l2 = ((double(b[0]) - a[0]) * (double(p[1]) - a[1]) - (double(p[0]) - a[0]) * (double(b[1]) - a[1])) / det;
-      double l0 = 1 - l1 - l2;
-      if (l0 < -1e-6 || l1 < -1e-6 || l2 < -1e-6) continue;
-      double u = l0 * out.uv[0][t[0]][0] + l1 * out.uv[0][t[1]][0] + l2 * out.uv[0][t[2]][0];
-      double v = l0 * out.uv[0][t[0]][1] + l1 * out.uv[0][t[1]][1] + l2 * out.uv[0][t[2]][1];
-      sum += std::hypot(u - m.uv[0][w][0], v - m.uv[0][w][1]);
-      ++n;
-      break;
-    }
+    core::Tri t;
+    double l[3];
+    if (!locate_on_plane(out, m.positions[m.wedge_position[w]], &t, l)) continue;
+    double u = l[0] * out.uv[0][t[0]][0] + l[1] * out.uv[0][t[1]][0] + l[2] * out.uv[0][t[2]][0];
+    double v = l[0] * out.uv[0][t[0]][1] + l[1] * out.uv[0][t[1]][1] + l[2] * out.uv[0][t[2]][1];
+    sum += std::hypot(u - m.uv[0][w][0], v - m.uv[0][w][1]);
+    ++n;
   }
   return n ? sum / n : 1e9;
 }
@@ -259,29 +267,20 @@ TEST(Decimate, NormalTermKeepsSoftNormalsOnAFlatPanel) {
     a.mesh.normal[w] = {nx / l, 0.f, 1.f / l};
   }
   auto mean_normal_error = [&](const core::Mesh& out) {
-    // at every input vertex: the normal the output interpolates there (2D point location)
+    // at every input vertex: the normal the output interpolates there
     double sum = 0;
     int n = 0;
     for (size_t w = 0; w < a.mesh.wedge_count(); ++w) {
-      const core::Vec3& p = a.mesh.positions[a.mesh.wedge_position[w]];
-      for (const core::Tri& t : out.triangles) {
-        core::Vec3 q0 = out.positions[out.wedge_position[t[0]]], q1 = out.positions[out.wedge_position[t[1]]],
-                   q2 = out.positions[out.wedge_position[t[2]]];
-        double det = (double(q1[0]) - q0[0]) * (double(q2[1]) - q0[1]) - (double(q2[0]) - q0[0]) * (double(q1[1]) - q0[1]);
-        if (std::fabs(det) < 1e-12) continue;
-        double l1 = ((double(p[0]) - q0[0]) * (double(q2[1]) - q0[1]) - (double(q2[0]) - q0[0]) * (double(p[1]) - q0[1])) / det;
-        double l2 = ((double(q1[0]) - q0[0]) * (double(p[1]) - q0[1]) - (double(p[0]) - q0[0]) * (double(q1[1]) - q0[1])) / det;
-        double l0 = 1 - l1 - l2;
-        if (l0 < -1e-6 || l1 < -1e-6 || l2 < -1e-6) continue;
-        double d = 0;
-        for (int k = 0; k < 3; ++k) {
-          double v = l0 * out.normal[t[0]][k] + l1 * out.normal[t[1]][k] + l2 * out.normal[t[2]][k];
-          d += (v - a.mesh.normal[w][k]) * (v - a.mesh.normal[w][k]);
-        }
-        sum += std::sqrt(d);
-        ++n;
-        break;
+      core::Tri t;
+      double l[3];
+      if (!locate_on_plane(out, a.mesh.positions[a.mesh.wedge_position[w]], &t, l)) continue;
+      double d = 0;
+      for (int k = 0; k < 3; ++k) {
+        double v = l[0] * out.normal[t[0]][k] + l[1] * out.normal[t[1]][k] + l[2] * out.normal[t[2]][k];
+        d += (v - a.mesh.normal[w][k]) * (v - a.mesh.normal[w][k]);
       }
+      sum += std::sqrt(d);
+      ++n;
     }
     return n ? sum / n : 1e9;
   };

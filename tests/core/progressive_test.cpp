@@ -137,6 +137,13 @@ TEST(Progressive, EveryLevelIsValid) {
   }
 }
 
+void expect_same_buffers(const core::RenderMesh& got, const core::RenderMesh& want) {
+  EXPECT_EQ(got.vertices, want.vertices);
+  EXPECT_EQ(got.indices, want.indices);
+  EXPECT_EQ(got.triangle_material, want.triangle_material);
+  EXPECT_EQ(got.triangle_part, want.triangle_part);
+}
+
 // refine() has a fast path for records whose rows follow each other split after split; a record
 // laid out otherwise must give the same mesh through the checked path.
 TEST(Progressive, RowsOutOfOrderRefineToTheSameMesh) {
@@ -161,12 +168,9 @@ TEST(Progressive, RowsOutOfOrderRefineToTheSameMesh) {
   core::RenderMesh want = core::render_base(pm), got = core::render_base(shuffled);
   ASSERT_TRUE(core::refine(want, pm, n).is_ok());
   ASSERT_TRUE(core::refine(got, shuffled, n).is_ok());
-  EXPECT_EQ(got.vertices, want.vertices);
-  EXPECT_EQ(got.indices, want.indices);
+  expect_same_buffers(got, want);
   core::coarsen(got, shuffled, n);
-  core::RenderMesh base = core::render_base(pm);
-  EXPECT_EQ(got.vertices, base.vertices);
-  EXPECT_EQ(got.indices, base.indices);
+  expect_same_buffers(got, core::render_base(pm));
 }
 
 // A bad index in the middle of a long run: the splits before it are applied, nothing of it.
@@ -186,14 +190,10 @@ TEST(Progressive, CorruptSplitInALongRunStopsThereAndKeepsWhatCameBefore) {
   Status st = core::refine(got, corrupt, n);
   EXPECT_EQ(st.code(), StatusCode::kInvalidInput);
   EXPECT_EQ(got.splits_applied, k);
-  EXPECT_EQ(got.vertices, want.vertices);
-  EXPECT_EQ(got.indices, want.indices);
-  EXPECT_EQ(got.triangle_material, want.triangle_material);
+  expect_same_buffers(got, want);
   // and the mesh still coarsens back to the base
   core::coarsen(got, corrupt, k);
-  core::RenderMesh base = core::render_base(pm);
-  EXPECT_EQ(got.vertices, base.vertices);
-  EXPECT_EQ(got.indices, base.indices);
+  expect_same_buffers(got, core::render_base(pm));
 }
 
 TEST(Progressive, CorruptSplitIsRefusedAndNothingOfItApplied) {
