@@ -43,16 +43,22 @@ bool split_is_valid(const RenderMesh& m, const ProgressiveMesh& pm, const Vertex
   const size_t corners_after = m.indices.size() + 3 * size_t(s.triangles_end - s.triangles_begin);
   const size_t rows = pm.attribute_stride ? pm.attributes.size() / pm.attribute_stride : SIZE_MAX;  // no rows to name
   bool bad = s.vertex >= m.positions;
-  for (uint32_t i = s.wedges_begin; i < s.wedges_end; ++i)
-    bad |= (pm.new_wedges[i].position >= positions_after) | (pm.new_wedges[i].attributes >= rows);
+  for (uint32_t i = s.wedges_begin; i < s.wedges_end; ++i) {
+    bad |= pm.new_wedges[i].position >= positions_after;
+    bad |= pm.new_wedges[i].attributes >= rows;
+  }
   for (uint32_t i = s.triangles_begin; i < s.triangles_end; ++i) {
     const uint32_t* w = pm.new_triangles[i].wedge;
     bad |= (w[0] >= wedges_after) | (w[1] >= wedges_after) | (w[2] >= wedges_after);
   }
-  for (uint32_t i = s.corners_begin; i < s.corners_end; ++i)
-    bad |= (pm.moved_corners[i].corner >= corners_after) | (pm.moved_corners[i].wedge >= wedges_after);
-  for (uint32_t i = s.updates_begin; i < s.updates_end; ++i)
-    bad |= (pm.wedge_updates[i].wedge >= wedges_before) | (pm.wedge_updates[i].attributes >= rows);
+  for (uint32_t i = s.corners_begin; i < s.corners_end; ++i) {
+    bad |= pm.moved_corners[i].corner >= corners_after;
+    bad |= pm.moved_corners[i].wedge >= wedges_after;
+  }
+  for (uint32_t i = s.updates_begin; i < s.updates_end; ++i) {
+    bad |= pm.wedge_updates[i].wedge >= wedges_before;
+    bad |= pm.wedge_updates[i].attributes >= rows;
+  }
   for (uint32_t i = s.moves_begin; i < s.moves_end; ++i) bad |= pm.wedge_moves[i] >= wedges_before;
   return !bad;
 }
