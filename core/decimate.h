@@ -32,9 +32,9 @@
 // Default mode: E_shape measures the distance to the original planes (accumulated quadrics, so
 // errors cannot creep) as an area-weighted total rather than a mean, collapses are ranked by
 // distance (E_shape plus, along a seam or border, the squared distance the seam line moves)
-// with E_seam kept as the legality threshold, the new vertex's attributes (every UV set, normal, colour) are
-// interpolated at its projection onto the old faces, and the paper's rules are relaxed so the
-// target is met. Each collapse is classed by the least relaxed stage that allows it:
+// with E_seam kept as the legality threshold, the new vertex's attributes (every UV set,
+// normal, colour) are interpolated at its projection onto the old faces, and the paper's rules
+// are relaxed so the target is met. Each collapse is classed by the least relaxed stage that allows it:
 //   stage 0  the paper's thresholds (alpha, epsilon)
 //   stage 1  no alpha threshold
 //   stage 2  epsilon 1.0 (seams bent up to 90 degrees may shorten)
@@ -57,7 +57,7 @@
 // is the cheapest change left; stage 4 only starts when that queue is empty. (Exhausting each
 // stage before the next, the literal reading of "relax in steps", spends large collapses of an
 // early stage before small ones of a later stage: on WickerChair at 20% it folded tubes into
-// fins, and it cost 10-60% more RMS on four of the furniture models; docs/bench/peers.md.)
+// fins, and it cost 30-70% more RMS on GlamVelvetSofa, sofa_03 and WickerChair.)
 // Each collapse records its stage (Collapse::stage) and the result reports the highest.
 // Collapsing onto a non-manifold vertex, which does not move, is allowed from stage 3 (interior)
 // or along a seam.
