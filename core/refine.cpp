@@ -28,49 +28,16 @@ void move_position(RenderMesh& m, uint32_t p, const Vec3& value) {
   for (uint32_t w = m.first_wedge[p]; w != kNone; w = m.next_wedge[w]) set_xyz(m, w, value);
 }
 
-// Checks every index split `s` uses against the counts it will see, before anything changes.
-// The checks are or-ed together rather than branched on: a valid record is the common case and
-// one predictable branch per split costs less than one per row.
-bool split_is_valid(const RenderMesh& m, const ProgressiveMesh& pm, const VertexSplit& s) {
-  const size_t positions_after = m.positions + 1;
-  if (s.wedges_end > pm.new_wedges.size() || s.triangles_end > pm.new_triangles.size() ||
-      s.corners_end > pm.moved_corners.size() || s.updates_end > pm.wedge_updates.size() ||
-      s.moves_end > pm.wedge_moves.size() || s.wedges_begin > s.wedges_end || s.triangles_begin > s.triangles_end ||
-      s.corners_begin > s.corners_end || s.updates_begin > s.updates_end || s.moves_begin > s.moves_end)
-    return false;
-  const size_t wedges_before = m.wedge_position.size();
-  const size_t wedges_after = wedges_before + (s.wedges_end - s.wedges_begin);
-  const size_t corners_after = m.indices.size() + 3 * size_t(s.triangles_end - s.triangles_begin);
-  const size_t rows = pm.attribute_stride ? pm.attributes.size() / pm.attribute_stride : SIZE_MAX;  // no rows to name
-  bool bad = s.vertex >= m.positions;
-  for (uint32_t i = s.wedges_begin; i < s.wedges_end; ++i) {
-    bad |= pm.new_wedges[i].position >= positions_after;
-    bad |= pm.new_wedges[i].attributes >= rows;
-  }
-  for (uint32_t i = s.triangles_begin; i < s.triangles_end; ++i) {
-    const uint32_t* w = pm.new_triangles[i].wedge;
-    bad |= (w[0] >= wedges_after) | (w[1] >= wedges_after) | (w[2] >= wedges_after);
-  }
-  for (uint32_t i = s.corners_begin; i < s.corners_end; ++i) {
-    bad |= pm.moved_corners[i].corner >= corners_after;
-    bad |= pm.moved_corners[i].wedge >= wedges_after;
-  }
-  for (uint32_t i = s.updates_begin; i < s.updates_end; ++i) {
-    bad |= pm.wedge_updates[i].wedge >= wedges_before;
-    bad |= pm.wedge_updates[i].attributes >= rows;
-  }
-  for (uint32_t i = s.moves_begin; i < s.moves_end; ++i) bad |= pm.wedge_moves[i] >= wedges_before;
-  return !bad;
-}
-
-// The fast path of refine(): applies splits while their rows follow each other (as every record
-// built by progressive_from or decoded by proto does) and their indices are valid, writing
-// through raw pointers into buffers sized once for the whole run; returns how many it applied.
-// It stops at the first split that breaks either rule and leaves that one to the checked loop,
-// which applies it or reports it, so both paths have the same contract. (Software prefetching
-// of the next splits' targets was tried and measured no faster: the loop is bound by its
-// instructions and branches as much as by the cache.)
-size_t refine_fast(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
+// Applies splits [m.splits_applied, m.splits_applied + count) while their rows follow each other
+// (as every record built by progressive_from or decoded by proto does; a single split always
+// qualifies) and every index a split uses is inside the counts it sees, writing through raw
+// pointers into buffers sized once for the whole run. Returns how many it applied: it stops
+// before the first split that breaks either rule, and nothing of that split is applied. The
+// checks are or-ed together rather than branched on: a valid record is the common case, and one
+// predictable branch per split costs less than one per row. (Software prefetching of the next
+// splits' targets was tried and measured no faster: the loop is bound by its instructions and
+// branches as much as by the cache.)
+size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
   if (count == 0) return 0;
   const VertexSplit* S = pm.splits.data() + m.splits_applied;
   const VertexSplit& a = S[0];
@@ -117,7 +84,6 @@ size_t refine_fast(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
   const float* attr = pm.attributes.data();
   const size_t rows = as ? pm.attributes.size() / as : SIZE_MAX;  // no rows to name
 
-  auto set_xyz = [&](uint32_t w, const Vec3& p) { std::memcpy(V + size_t(w) * stride, p.data(), 12); };
   size_t w = W0, t = T0, p = P0, c = C0, u = A0, k = 0;
   uint32_t rw = a.wedges_begin, rt = a.triangles_begin, rc = a.corners_begin, ru = a.updates_begin, rm = a.moves_begin;
   for (; k < count; ++k) {
@@ -140,7 +106,7 @@ size_t refine_fast(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
 
     undo[k] = {pv[s.vertex], uint32_t(c), uint32_t(u)};
     pv[s.vertex] = s.vertex_position;
-    for (uint32_t x = fw[s.vertex]; x != kNone; x = nx[x]) set_xyz(x, s.vertex_position);
+    for (uint32_t x = fw[s.vertex]; x != kNone; x = nx[x]) std::memcpy(V + size_t(x) * stride, s.vertex_position.data(), 12);
     const uint32_t tp = uint32_t(p++);
     pv[tp] = s.new_position;
     fw[tp] = kNone;
@@ -153,15 +119,10 @@ size_t refine_fast(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
       std::memcpy(v, pv[pos].data(), 12);
       if (as) std::memcpy(v + 3, attr + size_t(NW[i].attributes) * as, as * sizeof(float));
     }
-    for (uint32_t i = rm; i < s.moves_end; ++i) {
-      const uint32_t x = WM[i];
-      uint32_t* at = fw + wp[x];
-      while (*at != x) at = nx + *at;
-      *at = nx[x];
-      nx[x] = fw[tp];
-      fw[tp] = x;
-      wp[x] = tp;
-      set_xyz(x, s.new_position);
+    for (uint32_t i = rm; i < s.moves_end; ++i) {  // rare: after the decimator's last resort
+      unlink(m, WM[i]);
+      link(m, WM[i], tp);
+      set_xyz(m, WM[i], s.new_position);
     }
     for (uint32_t i = ru; i < s.updates_end; ++i, u += as) {
       float* v = V + size_t(WU[i].wedge) * stride + 3;
@@ -252,61 +213,13 @@ RenderMesh render_base(const ProgressiveMesh& pm) {
 Status refine(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
   if (m.splits_applied + count > pm.splits.size())
     return not_found("only " + std::to_string(pm.splits.size() - m.splits_applied) + " splits left");
-  const size_t as = pm.attribute_stride;
-  count -= refine_fast(m, pm, count);
-  for (size_t n = 0; n < count; ++n) {
-    const VertexSplit& s = pm.splits[m.splits_applied];
-    if (!split_is_valid(m, pm, s))
-      return invalid_input("split " + std::to_string(m.splits_applied) + " names an index out of range");
-    m.undo.push_back({m.position_values[s.vertex], uint32_t(m.undo_corners.size()), uint32_t(m.undo_attributes.size())});
-    move_position(m, s.vertex, s.vertex_position);
-    const uint32_t t = uint32_t(m.positions++);
-    m.position_values.push_back(s.new_position);
-    m.first_wedge.push_back(kNone);
-    // plain push_backs: the buffers are reserved for the full mesh, and resize()/insert() are
-    // out-of-line calls that cost more than the copy
-    for (uint32_t i = s.wedges_begin; i < s.wedges_end; ++i) {
-      const NewWedge& nw = pm.new_wedges[i];
-      uint32_t w = uint32_t(m.wedge_position.size());
-      m.wedge_position.push_back(nw.position);
-      m.next_wedge.push_back(kNone);
-      link(m, w, nw.position);
-      const Vec3& p = m.position_values[nw.position];
-      m.vertices.push_back(p[0]);
-      m.vertices.push_back(p[1]);
-      m.vertices.push_back(p[2]);
-      const float* a = &pm.attributes[size_t(nw.attributes) * as];
-      for (size_t k = 0; k < as; ++k) m.vertices.push_back(a[k]);
-    }
-    for (uint32_t i = s.moves_begin; i < s.moves_end; ++i) {
-      uint32_t w = pm.wedge_moves[i];
-      unlink(m, w);
-      link(m, w, t);
-      set_xyz(m, w, s.new_position);
-    }
-    for (uint32_t i = s.updates_begin; i < s.updates_end; ++i) {
-      float* v = &m.vertices[size_t(pm.wedge_updates[i].wedge) * m.stride + 3];
-      const float* a = &pm.attributes[size_t(pm.wedge_updates[i].attributes) * as];
-      for (size_t k = 0; k < as; ++k) {
-        m.undo_attributes.push_back(v[k]);
-        v[k] = a[k];
-      }
-    }
-    for (uint32_t i = s.triangles_begin; i < s.triangles_end; ++i) {
-      const NewTriangle& nt = pm.new_triangles[i];
-      m.indices.push_back(nt.wedge[0]);
-      m.indices.push_back(nt.wedge[1]);
-      m.indices.push_back(nt.wedge[2]);
-      m.triangle_material.push_back(nt.material);
-      m.triangle_part.push_back(nt.part);
-    }
-    for (uint32_t i = s.corners_begin; i < s.corners_end; ++i) {
-      const MovedCorner& mc = pm.moved_corners[i];
-      uint32_t& slot = m.indices[mc.corner];
-      m.undo_corners.push_back(slot);
-      slot = mc.wedge;
-    }
-    ++m.splits_applied;
+  // a split whose rows lie elsewhere in the tables starts a run of its own; one refused even
+  // alone names an index out of range
+  while (count > 0) {
+    size_t n = refine_run(m, pm, count);
+    if (n == 0) n = refine_run(m, pm, 1);
+    if (n == 0) return invalid_input("split " + std::to_string(m.splits_applied) + " names an index out of range");
+    count -= n;
   }
   return Status::ok();
 }
