@@ -30,13 +30,16 @@ void move_position(RenderMesh& m, uint32_t p, const Vec3& value) {
 
 // Applies splits [m.splits_applied, m.splits_applied + count) while their rows follow each other
 // (as every record built by progressive_from or decoded by proto does; a single split always
-// qualifies) and every index a split uses is inside the counts it sees, writing through raw
-// pointers into buffers sized once for the whole run. Returns how many it applied: it stops
-// before the first split that breaks either rule, and nothing of that split is applied. The
+// qualifies) and, when kChecked, every index a split uses is inside the counts it sees, writing
+// through raw pointers into buffers sized once for the whole run. Returns how many it applied: it
+// stops before the first split that breaks either rule, and nothing of that split is applied. The
 // checks are or-ed together rather than branched on: a valid record is the common case, and one
-// predictable branch per split costs less than one per row. (Software prefetching of the next
-// splits' targets was tried and measured no faster: the loop is bound by its instructions and
-// branches as much as by the cache.)
+// predictable branch per split costs less than one per row. kChecked is false only for splits
+// this mesh has already applied (and so checked) once. AS is the attribute stride when known at
+// compile time (the row copies then become a few moves instead of memcpy calls), -1 otherwise.
+// (Software prefetching of the next splits' targets was tried and measured no faster: the loop is
+// bound by its instructions and branches as much as by the cache.)
+template <int AS, bool kChecked>
 size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
   if (count == 0) return 0;
   const VertexSplit* S = pm.splits.data() + m.splits_applied;
@@ -47,10 +50,10 @@ size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
       a.updates_begin > b.updates_end || b.updates_end > pm.wedge_updates.size() || a.moves_begin > b.moves_end ||
       b.moves_end > pm.wedge_moves.size())
     return 0;
-  const size_t as = pm.attribute_stride, stride = m.stride;
+  const size_t as = AS >= 0 ? size_t(AS) : pm.attribute_stride, stride = m.stride;
   const size_t W0 = m.wedge_position.size(), T0 = m.indices.size() / 3, P0 = m.positions, C0 = m.undo_corners.size(),
                A0 = m.undo_attributes.size(), U0 = m.undo.size();
-  if (P0 != m.position_values.size() || P0 != m.first_wedge.size() || stride != 3 + as) return 0;
+  if (P0 != m.position_values.size() || P0 != m.first_wedge.size() || stride != 3 + as || as != pm.attribute_stride) return 0;
   const size_t nw = b.wedges_end - a.wedges_begin, nt = b.triangles_end - a.triangles_begin,
                nc = b.corners_end - a.corners_begin, nu = b.updates_end - a.updates_begin;
   m.wedge_position.resize(W0 + nw);
@@ -83,27 +86,29 @@ size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
   const uint32_t* WM = pm.wedge_moves.data();
   const float* attr = pm.attributes.data();
   const size_t rows = as ? pm.attributes.size() / as : SIZE_MAX;  // no rows to name
+  const size_t row_bytes = as * sizeof(float);
 
   size_t w = W0, t = T0, p = P0, c = C0, u = A0, k = 0;
   uint32_t rw = a.wedges_begin, rt = a.triangles_begin, rc = a.corners_begin, ru = a.updates_begin, rm = a.moves_begin;
   for (; k < count; ++k) {
     const VertexSplit& s = S[k];
-    // rows consecutive and inside the run's; every index inside the counts this split sees
     bool bad = (s.wedges_begin != rw) | (s.triangles_begin != rt) | (s.corners_begin != rc) | (s.updates_begin != ru) |
-               (s.moves_begin != rm) | (s.wedges_end < rw) | (s.wedges_end > b.wedges_end) | (s.triangles_end < rt) |
-               (s.triangles_end > b.triangles_end) | (s.corners_end < rc) | (s.corners_end > b.corners_end) |
-               (s.updates_end < ru) | (s.updates_end > b.updates_end) | (s.moves_end < rm) | (s.moves_end > b.moves_end) |
-               (s.vertex >= p);
+               (s.moves_begin != rm);
+    if constexpr (kChecked) {
+      bad |= (s.wedges_end < rw) | (s.wedges_end > b.wedges_end) | (s.triangles_end < rt) |
+             (s.triangles_end > b.triangles_end) | (s.corners_end < rc) | (s.corners_end > b.corners_end) |
+             (s.updates_end < ru) | (s.updates_end > b.updates_end) | (s.moves_end < rm) | (s.moves_end > b.moves_end) |
+             (s.vertex >= p);
+      if (bad) break;
+      const size_t w_after = w + (s.wedges_end - rw), corners_after = 3 * (t + (s.triangles_end - rt));
+      for (uint32_t i = rw; i < s.wedges_end; ++i) bad |= (NW[i].position > p) | (NW[i].attributes >= rows);
+      for (uint32_t i = rt; i < s.triangles_end; ++i)
+        bad |= (NT[i].wedge[0] >= w_after) | (NT[i].wedge[1] >= w_after) | (NT[i].wedge[2] >= w_after);
+      for (uint32_t i = rc; i < s.corners_end; ++i) bad |= (MC[i].corner >= corners_after) | (MC[i].wedge >= w_after);
+      for (uint32_t i = ru; i < s.updates_end; ++i) bad |= (WU[i].wedge >= w) | (WU[i].attributes >= rows);
+      for (uint32_t i = rm; i < s.moves_end; ++i) bad |= WM[i] >= w;
+    }
     if (bad) break;
-    const size_t w_after = w + (s.wedges_end - rw), corners_after = 3 * (t + (s.triangles_end - rt));
-    for (uint32_t i = rw; i < s.wedges_end; ++i) bad |= (NW[i].position > p) | (NW[i].attributes >= rows);
-    for (uint32_t i = rt; i < s.triangles_end; ++i)
-      bad |= (NT[i].wedge[0] >= w_after) | (NT[i].wedge[1] >= w_after) | (NT[i].wedge[2] >= w_after);
-    for (uint32_t i = rc; i < s.corners_end; ++i) bad |= (MC[i].corner >= corners_after) | (MC[i].wedge >= w_after);
-    for (uint32_t i = ru; i < s.updates_end; ++i) bad |= (WU[i].wedge >= w) | (WU[i].attributes >= rows);
-    for (uint32_t i = rm; i < s.moves_end; ++i) bad |= WM[i] >= w;
-    if (bad) break;
-
     undo[k] = {pv[s.vertex], uint32_t(c), uint32_t(u)};
     pv[s.vertex] = s.vertex_position;
     for (uint32_t x = fw[s.vertex]; x != kNone; x = nx[x]) std::memcpy(V + size_t(x) * stride, s.vertex_position.data(), 12);
@@ -117,17 +122,17 @@ size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
       fw[pos] = uint32_t(w);
       float* v = V + w * stride;
       std::memcpy(v, pv[pos].data(), 12);
-      if (as) std::memcpy(v + 3, attr + size_t(NW[i].attributes) * as, as * sizeof(float));
+      if (as) std::memcpy(v + 3, attr + size_t(NW[i].attributes) * as, row_bytes);
     }
-    for (uint32_t i = rm; i < s.moves_end; ++i) {  // rare: after the decimator's last resort
+    for (uint32_t i = rm; i < s.moves_end; ++i) {
       unlink(m, WM[i]);
       link(m, WM[i], tp);
       set_xyz(m, WM[i], s.new_position);
     }
     for (uint32_t i = ru; i < s.updates_end; ++i, u += as) {
       float* v = V + size_t(WU[i].wedge) * stride + 3;
-      std::memcpy(undo_a + u, v, as * sizeof(float));
-      std::memcpy(v, attr + size_t(WU[i].attributes) * as, as * sizeof(float));
+      std::memcpy(undo_a + u, v, row_bytes);
+      std::memcpy(v, attr + size_t(WU[i].attributes) * as, row_bytes);
     }
     for (uint32_t i = rt; i < s.triangles_end; ++i, ++t) {
       idx[3 * t] = NT[i].wedge[0];
@@ -160,6 +165,28 @@ size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
   m.positions = p;
   m.splits_applied += k;
   return k;
+}
+
+template <bool kChecked>
+size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
+  switch (pm.attribute_stride) {  // the usual rows: UVs, + normal, + a second UV set, + colour
+    case 0: return refine_run<0, kChecked>(m, pm, count);
+    case 2: return refine_run<2, kChecked>(m, pm, count);
+    case 4: return refine_run<4, kChecked>(m, pm, count);
+    case 5: return refine_run<5, kChecked>(m, pm, count);
+    case 7: return refine_run<7, kChecked>(m, pm, count);
+    case 9: return refine_run<9, kChecked>(m, pm, count);
+    default: return refine_run<-1, kChecked>(m, pm, count);
+  }
+}
+
+// One run, unchecked over the splits this mesh has applied before, checked beyond them.
+size_t refine_step(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
+  if (m.splits_applied < m.checked_splits)
+    return refine_run<false>(m, pm, std::min(count, m.checked_splits - m.splits_applied));
+  size_t n = refine_run<true>(m, pm, count);
+  m.checked_splits = std::max(m.checked_splits, m.splits_applied);
+  return n;
 }
 
 }  // namespace
@@ -215,9 +242,13 @@ Status refine(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
     return not_found("only " + std::to_string(pm.splits.size() - m.splits_applied) + " splits left");
   // a split whose rows lie elsewhere in the tables starts a run of its own; one refused even
   // alone names an index out of range
+  if (m.checked_record != &pm) {
+    m.checked_record = &pm;
+    m.checked_splits = 0;
+  }
   while (count > 0) {
-    size_t n = refine_run(m, pm, count);
-    if (n == 0) n = refine_run(m, pm, 1);
+    size_t n = refine_step(m, pm, count);
+    if (n == 0) n = refine_step(m, pm, 1);
     if (n == 0) return invalid_input("split " + std::to_string(m.splits_applied) + " names an index out of range");
     count -= n;
   }

@@ -71,6 +71,10 @@ struct RenderMesh {
   Buffer<Undo> undo;
   Buffer<uint32_t> undo_corners;        // old wedge of each moved corner
   Buffer<float> undo_attributes;        // old rows of updated wedges
+
+  // the record this mesh follows and how many of its leading splits refine() has checked
+  const ProgressiveMesh* checked_record = nullptr;
+  size_t checked_splits = 0;
 };
 
 // The base mesh of `pm` as a render mesh (0 splits applied).
@@ -79,6 +83,10 @@ RenderMesh render_base(const ProgressiveMesh& pm);
 // Applies splits [mesh.splits_applied, mesh.splits_applied + count) of `pm`.
 // Errors: kInvalidInput when a split names an index past the current counts (a corrupt record;
 // nothing of that split is applied), kNotFound when count runs past the end.
+// Each split is checked the first time this mesh applies it; a mesh that coarsens and refines
+// again (a client zooming out and in) replays those splits without the checks. So the record a
+// mesh follows may grow (more splits appended, as proto::decode_batch does) but must not change
+// in place; to follow another record, start from its render_base().
 Status refine(RenderMesh& mesh, const ProgressiveMesh& pm, size_t count);
 
 // Undoes the last `count` splits applied (at most splits_applied).

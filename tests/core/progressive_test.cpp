@@ -196,6 +196,35 @@ TEST(Progressive, CorruptSplitInALongRunStopsThereAndKeepsWhatCameBefore) {
   expect_same_buffers(got, core::render_base(pm));
 }
 
+// refine() checks a split the first time a mesh applies it and replays it unchecked after a
+// coarsen; a mesh handed another record starts checking again.
+TEST(Progressive, ReplayedSplitsMatchAndAnotherRecordIsCheckedAgain) {
+  Asset a = test::make_bumpy_grid(12);
+  core::ProgressiveMesh pm = core::progressive_from(a, decimate_to_base(a));
+  const size_t n = pm.splits.size();
+  ASSERT_GT(n, 10u);
+  core::RenderMesh m = core::render_base(pm);
+  ASSERT_TRUE(core::refine(m, pm, n).is_ok());
+  const core::RenderMesh full = m;
+  core::coarsen(m, pm, n);
+  // replayed in uneven steps, partly past the checked prefix
+  core::coarsen(m, pm, 0);
+  ASSERT_TRUE(core::refine(m, pm, n / 3).is_ok());
+  core::coarsen(m, pm, n / 3);
+  ASSERT_TRUE(core::refine(m, pm, 2).is_ok());
+  ASSERT_TRUE(core::refine(m, pm, n - 2).is_ok());
+  expect_same_buffers(m, full);
+  core::coarsen(m, pm, n);
+  expect_same_buffers(m, core::render_base(pm));
+  // the same mesh, now following a corrupt copy of the record
+  core::ProgressiveMesh corrupt = pm;
+  const size_t k = n / 2;
+  corrupt.splits[k].vertex = 1u << 30;
+  Status st = core::refine(m, corrupt, n);
+  EXPECT_EQ(st.code(), StatusCode::kInvalidInput);
+  EXPECT_EQ(m.splits_applied, k);
+}
+
 TEST(Progressive, CorruptSplitIsRefusedAndNothingOfItApplied) {
   Asset a = test::make_grid(8);
   core::ProgressiveMesh pm = core::progressive_from(a, decimate_to_base(a));
