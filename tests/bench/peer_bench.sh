@@ -18,6 +18,7 @@
 #   --work DIR      scratch directory for the decimated files (default: a new /tmp dir, kept)
 #   --timeout S     per peer command (default 900 s)
 #   --crease DEG    crease angle for the normals rebuilt on MeshLab's output (default 60)
+#   --no-matched    skip the extra Veneer runs at the face counts where peers ended
 #
 # Needs (see docker/packages-bench.txt and web/package.json):
 #   - cmake --build build -j2 --target veneer openmesh_peer ply_bridge
@@ -44,6 +45,8 @@ VIEWS=10
 SIZE=800x600
 TIMEOUT=900
 CREASE=60
+MATCHED=1
+VENEER_FOUT=; PEER_FOUTS=
 
 die() { echo "peer_bench: $*" >&2; exit 2; }
 while [ $# -gt 0 ]; do
@@ -59,6 +62,7 @@ while [ $# -gt 0 ]; do
     --work) WORK=${2:?}; shift 2 ;;
     --timeout) TIMEOUT=${2:?}; shift 2 ;;
     --crease) CREASE=${2:?}; shift 2 ;;
+    --no-matched) MATCHED=0; shift ;;
     -h|--help) sed -n '2,/^set -uo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
     *) die "unknown argument $1 (see --help)" ;;
   esac
@@ -275,6 +279,52 @@ method_label() {
   esac
 }
 
+# The issue's quality rule per model and ratio: Veneer's default mode wins when, against every
+# peer result, some Veneer result with at most the peer's face count (+1%) has lower unlit AND
+# lower lit RMS. Veneer's results are its row at the target and its matched rows; `veneer --paper`
+# and the bridge round trip are not peers.
+verdicts() {
+  echo "## Verdict"
+  echo
+  echo "Veneer (default mode) against every peer, per model and ratio: **win** when each peer's result is"
+  echo "beaten on both unlit and lit RMS by a Veneer result with at most the peer's face count (+1%): Veneer"
+  echo "at the target, or Veneer run again at the peer's own face count (the \"matched\" rows)."
+  echo
+  echo "| model | ratio | Veneer at the target: faces, unlit / lit | verdict | peers not beaten (faces, unlit / lit) |"
+  echo "|---|---:|---|---|---|"
+  printf '%s\n' "${ROWS[@]}" | awk -F'|' '
+    function trim(x) { gsub(/^[ \t]+|[ \t]+$/, "", x); return x }
+    {
+      m = trim($2); r = trim($3); meth = trim($4); f = trim($7); u = trim($9); l = trim($10)
+      if (r == "1" || f !~ /^[0-9]+$/ || u !~ /^[0-9.]+$/ || l !~ /^[0-9.]+$/ || meth == "veneer --paper") next
+      k = m SUBSEP r
+      if (!(k in seen)) { seen[k] = 1; order[++n] = k }
+      if (meth == "veneer" || meth ~ /\(matched\)$/) {
+        nv[k]++; vf[k, nv[k]] = f; vu[k, nv[k]] = u; vl[k, nv[k]] = l
+        if (meth == "veneer") own[k] = f ", " u " / " l
+      } else {
+        np[k]++; pm[k, np[k]] = meth; pf[k, np[k]] = f; pu[k, np[k]] = u; pl[k, np[k]] = l
+      }
+    }
+    END {
+      wins = 0; cases = 0
+      for (i = 1; i <= n; i++) {
+        k = order[i]; split(k, mr, SUBSEP)
+        if (!(k in own)) continue
+        cases++; lost = ""
+        for (j = 1; j <= np[k]; j++) {
+          beaten = 0
+          for (q = 1; q <= nv[k]; q++)
+            if (vf[k, q] + 0 <= 1.01 * pf[k, j] && vu[k, q] + 0 < pu[k, j] + 0 && vl[k, q] + 0 < pl[k, j] + 0) beaten = 1
+          if (!beaten) lost = lost (lost == "" ? "" : "; ") pm[k, j] " (" pf[k, j] ", " pu[k, j] " / " pl[k, j] ")"
+        }
+        if (lost == "") wins++
+        printf "| %s | %s | %s | %s | %s |\n", mr[1], mr[2], own[k], (lost == "" ? "win" : "loses"), (lost == "" ? "-" : lost)
+      }
+      printf "\nVeneer wins %d of %d cases.\n", wins, cases
+    }'
+}
+
 # ---- Markdown (rewritten after every model, so an interrupted run still leaves a table) ----
 write_md() {
 {
@@ -303,6 +353,8 @@ write_md() {
   echo "$HEADER"
   echo "$RULE"
   printf '%s\n' "${ROWS[@]}"
+  echo
+  verdicts
   echo
   cat <<'EOF'
 ## Methods
@@ -356,6 +408,9 @@ write_md() {
   decimated independently, so cracks open along seams (visible as coverage difference and high RMS).
 - **veneer / veneer --paper**: `veneer simplify IN OUT --ratio R [--paper]` ("not yet" until the
   command exists).
+- **veneer --faces N (matched)**: `veneer simplify IN OUT --faces N`, run once more for every face count
+  N at which a peer ended more than 1% away from Veneer's own result (a peer that stops above the
+  target, or goes below it), so the verdict compares at the same face count (`--no-matched` skips).
 
 All methods read the same input file; spot's OBJ is first converted with
 `veneer convert spot_triangulated.obj input.glb --texture spot_texture.png` (gltfpack reads only glTF),
@@ -435,7 +490,29 @@ while IFS='|' read -r NAME FILE TEX; do
         continue
       fi
       add_row "$NAME | $r | $label | $FACES_IN | $TARGET | $FOUT | $P_SECONDS | $UNLIT | $LIT"
+      [ "$p" = veneer ] && VENEER_FOUT=$FOUT
+      case $p in veneer|veneer-paper) ;; *) PEER_FOUTS="$PEER_FOUTS $FOUT" ;; esac
     done
+    # Veneer again at each face count a peer ended at more than 1% away from Veneer's own (the
+    # issue compares at the same or a lower face count, and a peer that stops above the target or
+    # below it is compared with Veneer at its own count too)
+    if [ $MATCHED = 1 ] && has_peer veneer && [ -n "${VENEER_FOUT:-}" ]; then
+      for f in $(printf '%s\n' $PEER_FOUTS | sort -un); do
+        awk -v a="$f" -v b="$VENEER_FOUT" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(d > 0.01 * b) }' || continue
+        label="veneer --faces $f (matched)"
+        log=$DIR/veneer-matched-$f.log; out=$DIR/veneer-matched-$f.glb; : >"$log"
+        t0=$(now)
+        if ! run "$log" "$VENEER" simplify "$PEER_IN" "$out" --faces "$f"; then
+          add_row "$NAME | $r | $label | $FACES_IN | $f | failed: $(reason "$log") | - | - | -"; continue
+        fi
+        t1=$(now)
+        if ! score "$out" "$DIR/veneer-matched-$f"; then
+          add_row "$NAME | $r | $label | $FACES_IN | $f | failed: eval: $E_WHY | $(elapsed "$t0" "$t1") | - | -"; continue
+        fi
+        add_row "$NAME | $r | $label | $FACES_IN | $f | $FOUT | $(elapsed "$t0" "$t1") | $UNLIT | $LIT"
+      done
+    fi
+    VENEER_FOUT=; PEER_FOUTS=
   done
   END="(running)"; write_md
 done <<<"$MODEL_LINES"
