@@ -115,7 +115,7 @@ size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
     const uint32_t tp = uint32_t(p++);
     pv[tp] = s.new_position;
     fw[tp] = kNone;
-    for (uint32_t i = rw; i < s.wedges_end; ++i, ++w) {
+    auto put_wedge = [&](uint32_t i) {
       const uint32_t pos = NW[i].position;
       wp[w] = pos;
       nx[w] = fw[pos];
@@ -123,6 +123,12 @@ size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
       float* v = V + w * stride;
       std::memcpy(v, pv[pos].data(), 12);
       if (as) std::memcpy(v + 3, attr + size_t(NW[i].attributes) * as, row_bytes);
+      ++w;
+    };
+    if (s.wedges_end - rw == 1) {  // the usual split: one wedge at t
+      put_wedge(rw);
+    } else {
+      for (uint32_t i = rw; i < s.wedges_end; ++i) put_wedge(i);
     }
     for (uint32_t i = rm; i < s.moves_end; ++i) {
       unlink(m, WM[i]);
@@ -134,12 +140,19 @@ size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
       std::memcpy(undo_a + u, v, row_bytes);
       std::memcpy(v, attr + size_t(WU[i].attributes) * as, row_bytes);
     }
-    for (uint32_t i = rt; i < s.triangles_end; ++i, ++t) {
+    auto put_triangle = [&](uint32_t i) {
       idx[3 * t] = NT[i].wedge[0];
       idx[3 * t + 1] = NT[i].wedge[1];
       idx[3 * t + 2] = NT[i].wedge[2];
       mat[t] = NT[i].material;
       part[t] = NT[i].part;
+      ++t;
+    };
+    if (s.triangles_end - rt == 2) {  // the usual split (an interior edge): no loop to mispredict
+      put_triangle(rt);
+      put_triangle(rt + 1);
+    } else {
+      for (uint32_t i = rt; i < s.triangles_end; ++i) put_triangle(i);
     }
     for (uint32_t i = rc; i < s.corners_end; ++i, ++c) {
       undo_c[c] = idx[MC[i].corner];
