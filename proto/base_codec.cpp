@@ -181,12 +181,14 @@ Topology topology_from_base(const core::Mesh& m, const Quantization& q, size_t m
       for (int d = 0; d < 4; ++d) a[k++] = q.color.quantize(m.color[w][size_t(d)], d);
   }
   t.corner_wedge.reserve(m.triangle_count() * 3);
-  t.position_corners.resize(m.position_count());
+  t.position_first.assign(m.position_count(), Topology::kNoCorner);
+  t.corner_next.resize(m.triangle_count() * 3);
+  t.corner_prev.resize(m.triangle_count() * 3);
   for (size_t tri = 0; tri < m.triangle_count(); ++tri)
     for (int k = 0; k < 3; ++k) {
       uint32_t w = m.triangles[tri][size_t(k)];
       t.corner_wedge.push_back(w);
-      t.position_corners[m.wedge_position[w]].push_back(uint32_t(tri * 3 + size_t(k)));
+      t.link_corner(uint32_t(tri * 3 + size_t(k)), m.wedge_position[w]);
     }
   t.triangle_material = m.triangle_material;
   t.triangle_part = m.triangle_part;

@@ -81,7 +81,8 @@ struct Context {
       mark.resize(need + need / 2 + 16, 0);
       slot.resize(mark.size(), 0);
     }
-    corners = t.position_corners[s];
+    corners.clear();
+    for (uint32_t c = t.position_first[s]; c != Topology::kNoCorner; c = t.corner_next[c]) corners.push_back(c);
     std::sort(corners.begin(), corners.end());
     cands.clear();
     for (uint32_t j = 0; j < new_count; ++j) add(first_new + j);
@@ -127,21 +128,12 @@ int32_t predict_t(int32_t old, int32_t now) { return int32_t(2 * int64_t(old) - 
 
 // ---- applying a split to the topology (the same code on both sides) ----
 
-void remove_corner(std::vector<uint32_t>& list, uint32_t c) {
-  for (size_t i = 0; i < list.size(); ++i)
-    if (list[i] == c) {
-      list[i] = list.back();
-      list.pop_back();
-      return;
-    }
-}
-
 void apply(Topology& t, const SplitData& sd) {
   const size_t stride = t.attribute_stride;
   const uint32_t tpos = uint32_t(t.position.size());
   t.position[sd.s] = sd.qs;
   t.position.push_back(sd.qt);
-  t.position_corners.emplace_back();
+  t.position_first.push_back(Topology::kNoCorner);
   for (size_t j = 0; j < sd.wedge_pos.size(); ++j) {
     t.wedge_position.push_back(sd.wedge_pos[j]);
     t.wedge_attributes.insert(t.wedge_attributes.end(), sd.wedge_attr.begin() + long(j * stride),
@@ -150,27 +142,27 @@ void apply(Topology& t, const SplitData& sd) {
   for (uint32_t w : sd.moves) {
     uint32_t from = t.wedge_position[w];
     if (from == tpos) continue;
-    auto& list = t.position_corners[from];
-    for (size_t i = 0; i < list.size();) {
-      uint32_t c = list[i];
+    for (uint32_t c = t.position_first[from]; c != Topology::kNoCorner;) {
+      const uint32_t next = t.corner_next[c];
       if (t.corner_wedge[c] == w) {
-        t.position_corners[tpos].push_back(c);
-        list[i] = list.back();
-        list.pop_back();
-      } else {
-        ++i;
+        t.unlink_corner(c, from);
+        t.link_corner(c, tpos);
       }
+      c = next;
     }
     t.wedge_position[w] = tpos;
   }
   for (size_t u = 0; u < sd.update_wedge.size(); ++u)
     std::copy(sd.update_attr.begin() + long(u * stride), sd.update_attr.begin() + long((u + 1) * stride),
               t.wedge_attributes.begin() + long(size_t(sd.update_wedge[u]) * stride));
+  const size_t corners = t.corner_wedge.size() + 3 * sd.tris.size();
+  t.corner_next.resize(corners);
+  t.corner_prev.resize(corners);
   for (size_t i = 0; i < sd.tris.size(); ++i) {
     for (int k = 0; k < 3; ++k) {
       uint32_t c = uint32_t(t.corner_wedge.size());
       t.corner_wedge.push_back(sd.tris[i][size_t(k)]);
-      t.position_corners[t.wedge_position[sd.tris[i][size_t(k)]]].push_back(c);
+      t.link_corner(c, t.wedge_position[sd.tris[i][size_t(k)]]);
     }
     t.triangle_material.push_back(sd.tri_material[i]);
     t.triangle_part.push_back(sd.tri_part[i]);
@@ -178,8 +170,8 @@ void apply(Topology& t, const SplitData& sd) {
   for (const auto& [c, w] : sd.corners) {
     uint32_t from = t.wedge_position[t.corner_wedge[c]], to = t.wedge_position[w];
     if (from != to) {
-      remove_corner(t.position_corners[from], c);
-      t.position_corners[to].push_back(c);
+      t.unlink_corner(c, from);
+      t.link_corner(c, to);
     }
     t.corner_wedge[c] = w;
   }

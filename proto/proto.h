@@ -117,9 +117,26 @@ struct Topology {
   std::vector<uint32_t> wedge_position;
   std::vector<int32_t> wedge_attributes;         // quantized, attribute_stride per wedge
   std::vector<std::array<int32_t, 3>> position;  // quantized
-  std::vector<std::vector<uint32_t>> position_corners;  // unordered; sorted when read
+  // the corners at every position, as doubly linked lists (unordered; sorted when read)
+  std::vector<uint32_t> position_first;          // per position: a corner, or kNoCorner
+  std::vector<uint32_t> corner_next, corner_prev;  // per corner
   int32_t error_code = 0;                        // last split's quantized error
   size_t material_count = 0, part_count = 0;
+
+  static constexpr uint32_t kNoCorner = 0xffffffffu;
+  void link_corner(uint32_t c, uint32_t p) {
+    const uint32_t f = position_first[p];
+    corner_next[c] = f;
+    corner_prev[c] = kNoCorner;
+    if (f != kNoCorner) corner_prev[f] = c;
+    position_first[p] = c;
+  }
+  void unlink_corner(uint32_t c, uint32_t p) {
+    const uint32_t n = corner_next[c], pr = corner_prev[c];
+    if (pr == kNoCorner) position_first[p] = n;
+    else corner_next[pr] = n;
+    if (n != kNoCorner) corner_prev[n] = pr;
+  }
 };
 
 struct DecodeState {
