@@ -114,7 +114,13 @@ struct Stage {
   bool onto_seam;    // kOntoSeam allowed
   bool free;         // kFree allowed
   double normal_angle_deg;  // largest face-normal turn
+  bool small_parts_only = false;  // kFree only where the removed vertex lies in small parts
 };
+
+// The shared queue's price of a stage 4 collapse on a small part, per average vertex's share of
+// the surface (decimate.h): cheap enough to come before the large surfaces' costlier
+// collapses, dear enough to come after their cheap ones.
+constexpr double kSmallPartFreeCost = 1e-3;
 
 struct Candidate {
   double cost = kInf;
@@ -249,6 +255,12 @@ class Decimator {
   int seam_neighbours(uint32_t v, uint32_t* out, int max) const;
   void face_plane(uint32_t t, V3* n, double* d, double* area) const;
   Quadric current_quadric(uint32_t v) const;
+  // what a kFree collapse adds to its distance: last in the queue (1.0, above any distance that
+  // keeps the shape), or on a small part in the shared queue its share of the surface
+  double free_cost(Rule rule, uint32_t u, const Stage& st) const {
+    if (rule != kFree) return 0;
+    return st.small_parts_only ? kSmallPartFreeCost * std::max(quadric_[u].w, 1e-30) / mean_weight_ : 1.0;
+  }
 
   void classify_vertices(DecimateResult* out);
   Candidate evaluate(uint32_t a, uint32_t b, const Stage& st) const;
@@ -297,6 +309,9 @@ class Decimator {
   double mean_weight_ = 1;
   double pushed_max_shape_ = 0;  // largest E_shape push_all queued
   double cos_max_angle_ = 0;
+  double cos_free_angle_ = -1;     // kFree collapses may turn face normals this far in any stage
+  bool free_rule_ = false;         // the candidate legal() is checking is a kFree one
+  std::vector<uint8_t> small_;     // per position: every face in a part under small_part_fraction
   size_t faces_ = 0;
   size_t attr_stride_ = 0;
 
@@ -438,7 +453,7 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
   c.seam = seam;
   // the paper ranks by its mixed energy; the default mode ranks by distance (shape error plus how
   // far a seam or border line moves), keeping E_seam as a legality threshold per stage
-  c.cost = opt_.paper ? opt_.lambda * c.shape + (1 - opt_.lambda) * seam : c.shape + chord + (rule == kFree ? 1.0 : 0.0);
+  c.cost = opt_.paper ? opt_.lambda * c.shape + (1 - opt_.lambda) * seam : c.shape + chord + free_cost(rule, u, st);
   return c;
 }
 
@@ -448,6 +463,10 @@ Candidate Decimator::evaluate(uint32_t a, uint32_t b, const Stage& st) const {
   auto gate = [&](Rule r) { return (r == kOntoSeam && !st.onto_seam) || (r == kFree && !st.free) ? kForbidden : r; };
   ab = gate(ab);
   ba = gate(ba);
+  if (st.small_parts_only) {  // the shared queue re-shapes seams on small parts only
+    if (ab == kFree && !small_[a]) ab = kForbidden;
+    if (ba == kFree && !small_[b]) ba = kForbidden;
+  }
   Candidate best;
   if (ab == kGeneral) return evaluate_direction(a, b, ab, st);  // symmetric
   if (ab != kForbidden) best = evaluate_direction(a, b, ab, st);
@@ -465,6 +484,7 @@ double uv_area(const Vec2& a, const Vec2& b, const Vec2& c) {
 
 bool Decimator::legal(const Candidate& c, double bound, double* priced) {
   const uint32_t u = c.removed, v = c.kept;
+  free_rule_ = c.rule == kFree;
   uint32_t ef[3];
   int nef;
   edge_faces(u, v, ef, &nef);
@@ -545,7 +565,8 @@ bool Decimator::geometry_ok(uint32_t t, uint32_t u, uint32_t v, V3 pnew) const {
   V3 n_new = cross(q_new[1] - q_new[0], q_new[2] - q_new[0]);
   double l_old = length(n_old), l_new = length(n_new);
   if (l_new <= 1e-14 * l_old || l_new == 0) return false;  // degenerate
-  return !(l_old > 0 && dot(n_old, n_new) < cos_max_angle_ * l_old * l_new);
+  const double cos_max = free_rule_ ? std::min(cos_max_angle_, cos_free_angle_) : cos_max_angle_;
+  return !(l_old > 0 && dot(n_old, n_new) < cos_max * l_old * l_new);
 }
 
 // The wedge a corner of u names after the collapse: its image in the wedge map, or under kFree
@@ -1163,6 +1184,28 @@ Status Decimator::run(DecimateResult* out) {
     for (const Quadric& q : quadric_) sum += q.w;
     mean_weight_ = np && sum > 0 ? sum / double(np) : 1.0;
   }
+  // small parts: under small_part_fraction of the surface area (face areas, not the weights,
+  // so the uniform weight option does not change which parts count as small)
+  bool any_small = false;
+  if (!opt_.paper && opt_.small_part_fraction > 0) {
+    std::vector<double> part_area;
+    double total = 0;
+    for (uint32_t t = 0; t < nt; ++t) {
+      V3 n;
+      double d, area;
+      face_plane(t, &n, &d, &area);
+      const uint32_t part = mesh_.triangle_part[t];
+      if (part >= part_area.size()) part_area.resize(size_t(part) + 1, 0.0);
+      part_area[part] += area;
+      total += area;
+    }
+    small_.assign(np, 1);
+    for (uint32_t t = 0; t < nt; ++t)
+      if (!(part_area[mesh_.triangle_part[t]] < opt_.small_part_fraction * total))
+        for (uint32_t p : tpos_[t]) small_[p] = 0;
+    for (uint8_t x : small_) any_small |= x != 0;
+  }
+  cos_free_angle_ = std::cos(std::max(opt_.max_normal_angle_deg, 135.0) * M_PI / 180.0);
   std::vector<Stage> stages;
   if (opt_.paper) {
     stages.push_back({opt_.alpha, opt_.epsilon, false, false, opt_.max_normal_angle_deg});
@@ -1170,7 +1213,7 @@ Status Decimator::run(DecimateResult* out) {
     const double a = opt_.max_normal_angle_deg;
     // relaxations 1-3 share one queue ranked by distance; each collapse records the least
     // relaxed stage that allows it (relaxation_of); the last resort (stage 4) comes after
-    stages.push_back({kInf, std::max(opt_.epsilon, 1.0), true, false, a});
+    stages.push_back({kInf, std::max(opt_.epsilon, 1.0), true, any_small, a, any_small});
     stages.push_back({kInf, 2.0, true, true, std::max(a, 135.0)});
   }
 

@@ -54,7 +54,14 @@
 // their soft normals need (0.3 and 0.003 measured best over the furniture set, by the geometric
 // mean of veneer eval's RMS; docs/bench/peers.md).
 // Stages 0-3 share one queue ranked by distance, so a relaxed collapse is taken exactly when it
-// is the cheapest change left; stage 4 only starts when that queue is empty. (Exhausting each
+// is the cheapest change left; stage 4 only starts when that queue is empty, except on small
+// parts: a vertex all of whose faces lie in parts under small_part_fraction of the model's
+// surface area (feet, handles, hardware) may take stage 4 collapses in the shared queue, at its
+// distance plus 0.001 times its share of the surface (in units of an average vertex's).
+// Seam-dense small parts otherwise keep their triangles while the large surfaces lose theirs
+// (GlamVelvetSofa at 10%: its feet kept 197 of the 419 faces; now 9.34 -> 5.96 unlit RMS).
+// Left to every part, early seam re-shaping spent the cheap collapses of large panels and
+// smeared painted_wooden_cabinet's doors at 10% (22 -> 42 RMS). (Exhausting each
 // stage before the next, the literal reading of "relax in steps", spends large collapses of an
 // early stage before small ones of a later stage: on WickerChair at 20% it folded tubes into
 // fins, and it cost 30-70% more RMS on GlamVelvetSofa, sofa_03 and WickerChair.)
@@ -85,6 +92,10 @@ struct DecimateOptions {
   // above); 0 and 0 rank by geometry alone. Ignored in paper mode.
   double texture_weight = 0.3;
   double normal_weight = 0.003;
+  // Default mode: parts under this fraction of the surface area may re-shape their seams
+  // (stage 4) before the rest of the model runs out of other collapses (see above); 0 turns it
+  // off. Ignored in paper mode.
+  double small_part_fraction = 0.10;
   // Called now and then with the fraction done (0..1); return false to cancel.
   std::function<bool(double)> progress;
 };

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
 
 #include "core/decimate.h"
 #include "core/io/import.h"
@@ -337,6 +338,55 @@ TEST(Decimate, TinyPartsAreNotDeleted) {
   size_t tiny = std::count(r.asset.mesh.triangle_part.begin(), r.asset.mesh.triangle_part.end(), 1u);
   EXPECT_EQ(tiny, 4u);
   EXPECT_GT(r.asset.mesh.triangle_count(), 4u);
+}
+
+// Small seam-dense parts (feet, handles) beside a large surface: in default mode they give up
+// faces by re-shaping their seams while the large surface still has cheap collapses, instead of
+// keeping them until the surface runs out; with small_part_fraction 0 they keep them.
+TEST(Decimate, SmallSeamDensePartsGiveUpFacesBeforeTheLargeSurfaceDoes) {
+  Asset a = test::make_bumpy_grid(16);
+  // the small part: an 8 x 8 grid, 5% of the surface's size, every 2 x 2 block of cells its own
+  // UV island; once its seams are straightened only seam re-shaping (stage 4) can shrink it
+  const core::Asset small = test::make_grid(8);
+  core::Mesh& m = a.mesh;
+  const uint32_t p0 = uint32_t(m.positions.size());
+  for (auto p : small.mesh.positions) m.positions.push_back({p[0] * 0.05f + 0.3f, p[1] * 0.05f - 0.2f, p[2]});
+  std::map<std::pair<uint32_t, int>, uint32_t> wedge_of;  // (position, block) -> wedge
+  for (size_t t = 0; t < small.mesh.triangle_count(); ++t) {
+    const int cell = int(t / 2), block = (cell % 8) / 2 + 4 * ((cell / 8) / 2);
+    core::Tri tri = small.mesh.triangles[t];
+    for (auto& w : tri) {
+      const uint32_t p = small.mesh.wedge_position[w];
+      auto [it, fresh] = wedge_of.try_emplace({p, block}, uint32_t(m.wedge_count()));
+      if (fresh) {
+        m.wedge_position.push_back(p0 + p);
+        m.uv[0].push_back({small.mesh.uv[0][w][0] * 0.2f + 0.25f * float(block % 4), small.mesh.uv[0][w][1] * 0.2f + 0.25f * float(block / 4)});
+        m.normal.push_back(small.mesh.normal[w]);
+      }
+      w = it->second;
+    }
+    m.triangles.push_back(tri);
+    m.triangle_material.push_back(0);
+    m.triangle_part.push_back(1);
+  }
+  a.parts.push_back(core::Part{"hardware", 1, 1, 0, nullptr});
+  const size_t target = m.triangle_count() / 4;
+  auto count = [](const core::DecimateResult& r, uint32_t part) {
+    return size_t(std::count(r.asset.mesh.triangle_part.begin(), r.asset.mesh.triangle_part.end(), part));
+  };
+  DecimateOptions off;
+  off.small_part_fraction = 0;
+  auto kept = run(a, target, false, off);
+  auto early = run(a, target, false);
+  for (const auto* r : {&kept, &early}) {  // the target is met (a collapse removes one or two faces)
+    ASSERT_LE(r->asset.mesh.triangle_count(), target);
+    ASSERT_GE(r->asset.mesh.triangle_count() + 1, target);
+  }
+  EXPECT_LT(count(early, 1), count(kept, 1) * 3 / 4) << "the small part gives up its faces";
+  EXPECT_GT(count(early, 1), 0u);  // and is not deleted
+  EXPECT_GT(count(early, 0), count(kept, 0)) << "the surface keeps what the small part gave up";
+  EXPECT_GT(early.stage_reached, 3);
+  EXPECT_EQ(kept.stage_reached, 3) << "without the rule seam re-shaping never starts at this target";
 }
 
 TEST(Decimate, InvalidMeshIsRefused) {
