@@ -60,8 +60,8 @@
 // distance plus 0.001 times its share of the surface (in units of an average vertex's).
 // Seam-dense small parts otherwise keep their triangles while the large surfaces lose theirs
 // (GlamVelvetSofa at 10%: its feet kept 197 of the 419 faces; now 9.34 -> 5.96 unlit RMS).
-// Left to every part, early seam re-shaping spent the cheap collapses of large panels and
-// smeared painted_wooden_cabinet's doors at 10% (22 -> 42 RMS). (Exhausting each
+// Allowed on every part, early seam re-shaping smeared painted_wooden_cabinet's door textures
+// at 10% (22 -> 42 RMS), so it is limited to small parts. (Exhausting each
 // stage before the next, the literal reading of "relax in steps", spends large collapses of an
 // early stage before small ones of a later stage: on WickerChair at 20% it folded tubes into
 // fins, and it cost 30-70% more RMS on GlamVelvetSofa, sofa_03 and WickerChair.)
