@@ -1188,20 +1188,23 @@ Status Decimator::run(DecimateResult* out) {
   // so the uniform weight option does not change which parts count as small)
   bool any_small = false;
   if (!opt_.paper && opt_.small_part_fraction > 0) {
-    std::vector<double> part_area;
+    // part ids are whatever the caller gave: index them through the sorted list of those in use
+    std::vector<uint32_t> ids(mesh_.triangle_part.begin(), mesh_.triangle_part.end());
+    std::sort(ids.begin(), ids.end());
+    ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+    auto index_of = [&](uint32_t part) { return size_t(std::lower_bound(ids.begin(), ids.end(), part) - ids.begin()); };
+    std::vector<double> part_area(ids.size(), 0.0);
     double total = 0;
     for (uint32_t t = 0; t < nt; ++t) {
       V3 n;
       double d, area;
       face_plane(t, &n, &d, &area);
-      const uint32_t part = mesh_.triangle_part[t];
-      if (part >= part_area.size()) part_area.resize(size_t(part) + 1, 0.0);
-      part_area[part] += area;
+      part_area[index_of(mesh_.triangle_part[t])] += area;
       total += area;
     }
     small_.assign(np, 1);
     for (uint32_t t = 0; t < nt; ++t)
-      if (!(part_area[mesh_.triangle_part[t]] < opt_.small_part_fraction * total))
+      if (!(part_area[index_of(mesh_.triangle_part[t])] < opt_.small_part_fraction * total))
         for (uint32_t p : tpos_[t]) small_[p] = 0;
     for (uint8_t x : small_) any_small |= x != 0;
   }
@@ -1212,7 +1215,8 @@ Status Decimator::run(DecimateResult* out) {
   } else {
     const double a = opt_.max_normal_angle_deg;
     // relaxations 1-3 share one queue ranked by distance; each collapse records the least
-    // relaxed stage that allows it (relaxation_of); the last resort (stage 4) comes after
+    // relaxed stage that allows it (relaxation_of); the last resort (stage 4) comes after,
+    // except on small parts
     stages.push_back({kInf, std::max(opt_.epsilon, 1.0), true, any_small, a, any_small});
     stages.push_back({kInf, 2.0, true, true, std::max(a, 135.0)});
   }
