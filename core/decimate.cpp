@@ -269,7 +269,9 @@ class Decimator {
   // first sets *priced to c.cost plus the attribute terms and, when that exceeds `bound`, returns
   // true without the remaining tests: the caller queues c again at that cost.
   bool legal(const Candidate& c, double bound = kInf, double* priced = nullptr);
-  bool geometry_ok(uint32_t t, uint32_t u, uint32_t v, V3 pnew) const;
+  // Face t after the collapse (u and v at pnew) is not degenerate and its normal turns by less
+  // than acos(cos_max).
+  bool geometry_ok(uint32_t t, uint32_t u, uint32_t v, V3 pnew, double cos_max) const;
   bool uv_ok(uint32_t t, const Candidate& c);
   uint32_t mapped(uint32_t w, Rule rule);
   void interpolate_attributes(const Candidate& c);
@@ -310,7 +312,6 @@ class Decimator {
   double pushed_max_shape_ = 0;  // largest E_shape push_all queued
   double cos_max_angle_ = 0;
   double cos_free_angle_ = -1;     // kFree collapses may turn face normals this far in any stage
-  bool free_rule_ = false;         // the candidate legal() is checking is a kFree one
   std::vector<uint8_t> small_;     // per position: every face in a part under small_part_fraction
   size_t faces_ = 0;
   size_t attr_stride_ = 0;
@@ -484,7 +485,6 @@ double uv_area(const Vec2& a, const Vec2& b, const Vec2& c) {
 
 bool Decimator::legal(const Candidate& c, double bound, double* priced) {
   const uint32_t u = c.removed, v = c.kept;
-  free_rule_ = c.rule == kFree;
   uint32_t ef[3];
   int nef;
   edge_faces(u, v, ef, &nef);
@@ -529,11 +529,13 @@ bool Decimator::legal(const Candidate& c, double bound, double* priced) {
   // the UV tests need, and those; both passes keep the order of faces, so rehome_ lists u's
   // moving wedges in the same order as a single pass would
   auto on_edge = [&](uint32_t t) { return t == ef[0] || (nef > 1 && t == ef[1]); };
+  // seam re-shaping may turn face normals as far in the shared queue as in the last stage
+  const double cos_max = c.rule == kFree ? std::min(cos_max_angle_, cos_free_angle_) : cos_max_angle_;
   for (uint32_t t : tris(u))
-    if (!on_edge(t) && !geometry_ok(t, u, v, c.pos)) return false;
+    if (!on_edge(t) && !geometry_ok(t, u, v, c.pos, cos_max)) return false;
   if (c.rule == kGeneral)  // v moves and its wedge changes; seam rules leave v's faces alone
     for (uint32_t t : tris(v))
-      if (!on_edge(t) && !geometry_ok(t, u, v, c.pos)) return false;
+      if (!on_edge(t) && !geometry_ok(t, u, v, c.pos, cos_max)) return false;
 
   rehome_.clear();
   if (c.rule == kGeneral) interpolate_attributes(c);
@@ -552,9 +554,7 @@ bool Decimator::legal(const Candidate& c, double bound, double* priced) {
   return true;
 }
 
-// The face after the collapse (u and v at pnew) is not degenerate and its normal turns by no
-// more than the stage allows.
-bool Decimator::geometry_ok(uint32_t t, uint32_t u, uint32_t v, V3 pnew) const {
+bool Decimator::geometry_ok(uint32_t t, uint32_t u, uint32_t v, V3 pnew, double cos_max) const {
   V3 q_old[3], q_new[3];
   for (int k = 0; k < 3; ++k) {
     uint32_t p = tpos_[t][k];
@@ -565,7 +565,6 @@ bool Decimator::geometry_ok(uint32_t t, uint32_t u, uint32_t v, V3 pnew) const {
   V3 n_new = cross(q_new[1] - q_new[0], q_new[2] - q_new[0]);
   double l_old = length(n_old), l_new = length(n_new);
   if (l_new <= 1e-14 * l_old || l_new == 0) return false;  // degenerate
-  const double cos_max = free_rule_ ? std::min(cos_max_angle_, cos_free_angle_) : cos_max_angle_;
   return !(l_old > 0 && dot(n_old, n_new) < cos_max * l_old * l_new);
 }
 
@@ -1169,6 +1168,23 @@ Status Decimator::run(DecimateResult* out) {
 
   classify_vertices(out);
 
+  // the small-part rule (decimate.h) needs each part's surface area: face areas, not the
+  // weights, so the uniform weight option does not change which parts count as small. Part ids
+  // are whatever the caller gave, so they are indexed through the sorted list of those in use.
+  const bool small_rule = !opt_.paper && opt_.small_part_fraction > 0;
+  std::vector<uint32_t> part_of;  // per triangle, its part's index in part_area
+  std::vector<double> part_area;
+  double total_area = 0;
+  if (small_rule) {
+    std::vector<uint32_t> ids(mesh_.triangle_part.begin(), mesh_.triangle_part.end());
+    std::sort(ids.begin(), ids.end());
+    ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+    part_of.resize(nt);
+    for (uint32_t t = 0; t < nt; ++t)
+      part_of[t] = uint32_t(std::lower_bound(ids.begin(), ids.end(), mesh_.triangle_part[t]) - ids.begin());
+    part_area.assign(ids.size(), 0.0);
+  }
+
   quadric_.assign(np, Quadric{});
   for (uint32_t t = 0; t < nt; ++t) {
     V3 n;
@@ -1177,6 +1193,10 @@ Status Decimator::run(DecimateResult* out) {
     Quadric q;
     q.add_plane(n, d, opt_.weight == DecimateOptions::Weight::kArea ? area : 1.0);
     for (uint32_t p : tpos_[t]) quadric_[p] += q;
+    if (small_rule) {
+      part_area[part_of[t]] += area;
+      total_area += area;
+    }
   }
 
   {
@@ -1184,29 +1204,15 @@ Status Decimator::run(DecimateResult* out) {
     for (const Quadric& q : quadric_) sum += q.w;
     mean_weight_ = np && sum > 0 ? sum / double(np) : 1.0;
   }
-  // small parts: under small_part_fraction of the surface area (face areas, not the weights,
-  // so the uniform weight option does not change which parts count as small)
+  // small parts: under small_part_fraction of the surface area
   bool any_small = false;
-  if (!opt_.paper && opt_.small_part_fraction > 0) {
-    // part ids are whatever the caller gave: index them through the sorted list of those in use
-    std::vector<uint32_t> ids(mesh_.triangle_part.begin(), mesh_.triangle_part.end());
-    std::sort(ids.begin(), ids.end());
-    ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
-    auto index_of = [&](uint32_t part) { return size_t(std::lower_bound(ids.begin(), ids.end(), part) - ids.begin()); };
-    std::vector<double> part_area(ids.size(), 0.0);
-    double total = 0;
-    for (uint32_t t = 0; t < nt; ++t) {
-      V3 n;
-      double d, area;
-      face_plane(t, &n, &d, &area);
-      part_area[index_of(mesh_.triangle_part[t])] += area;
-      total += area;
-    }
+  if (small_rule) {
     small_.assign(np, 1);
     for (uint32_t t = 0; t < nt; ++t)
-      if (!(part_area[index_of(mesh_.triangle_part[t])] < opt_.small_part_fraction * total))
+      if (!(part_area[part_of[t]] < opt_.small_part_fraction * total_area))
         for (uint32_t p : tpos_[t]) small_[p] = 0;
     for (uint8_t x : small_) any_small |= x != 0;
+    std::vector<uint32_t>().swap(part_of);  // before the queue is allocated: not part of the peak
   }
   cos_free_angle_ = std::cos(std::max(opt_.max_normal_angle_deg, 135.0) * M_PI / 180.0);
   std::vector<Stage> stages;

@@ -253,12 +253,12 @@ RenderMesh render_base(const ProgressiveMesh& pm) {
 Status refine(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
   if (m.splits_applied + count > pm.splits.size())
     return not_found("only " + std::to_string(pm.splits.size() - m.splits_applied) + " splits left");
-  // a split whose rows lie elsewhere in the tables starts a run of its own; one refused even
-  // alone names an index out of range
-  if (m.checked_record != &pm) {
+  if (m.checked_record != &pm) {  // another record: nothing of it is checked yet
     m.checked_record = &pm;
     m.checked_splits = 0;
   }
+  // a split whose rows lie elsewhere in the tables starts a run of its own; one refused even
+  // alone names an index out of range
   while (count > 0) {
     size_t n = refine_step(m, pm, count);
     if (n == 0) n = refine_step(m, pm, 1);

@@ -124,6 +124,7 @@ struct Topology {
   size_t material_count = 0, part_count = 0;
 
   static constexpr uint32_t kNoCorner = 0xffffffffu;
+  // Puts corner c (in no list) at the head of position p's list. O(1).
   void link_corner(uint32_t c, uint32_t p) {
     const uint32_t f = position_first[p];
     corner_next[c] = f;
@@ -131,6 +132,7 @@ struct Topology {
     if (f != kNoCorner) corner_prev[f] = c;
     position_first[p] = c;
   }
+  // Takes corner c out of position p's list (c must be in it). O(1).
   void unlink_corner(uint32_t c, uint32_t p) {
     const uint32_t n = corner_next[c], pr = corner_prev[c];
     if (pr == kNoCorner) position_first[p] = n;
