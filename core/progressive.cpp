@@ -135,6 +135,9 @@ ProgressiveMesh progressive_from(const Asset& input, const DecimateResult& r) {
     pm.splits.push_back(s);
   }
   make_levels(pm, {});
+  // our own rows, checked once here so that no render mesh checks them again; a failure would be a
+  // bug of ours, and leaves those splits for refine() to refuse
+  (void)verify_splits(pm);
   return pm;
 }
 

@@ -99,6 +99,11 @@ struct ProgressiveMesh {
   double diagonal = 0;                  // of the input's bounding box
   double base_error = 0;                // error of the base mesh (first split's error)
   std::vector<Level> levels;
+  // The leading splits checked once by verify_splits() (core/refine.h): every index inside the
+  // counts the split sees. progressive_from() and proto::decode_batch() verify what they produce;
+  // refine() checks the splits past it itself. Code that edits the rows of a record in place must
+  // lower it to the first split it touched (0 when in doubt).
+  size_t verified_splits = 0;
 
   // Faces, positions and wedges with the first k splits applied.
   size_t faces_at(size_t k) const;

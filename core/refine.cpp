@@ -28,6 +28,25 @@ void move_position(RenderMesh& m, uint32_t p, const Vec3& value) {
   for (uint32_t w = m.first_wedge[p]; w != kNone; w = m.next_wedge[w]) set_xyz(m, w, value);
 }
 
+// The index rule of a split whose rows start where the previous split's ended (the caller checks
+// that, and that its row ends are inside the tables): true when the split names a position,
+// wedge, corner or attribute row past the counts it sees (p positions, w wedges, t triangles).
+// One rule for refine's first pass and for verify_splits().
+inline bool names_out_of_range(const VertexSplit& s, const NewWedge* NW, const NewTriangle* NT, const MovedCorner* MC,
+                               const WedgeUpdate* WU, const uint32_t* WM, size_t rows, size_t p, size_t w, size_t t) {
+  bool bad = (s.wedges_end < s.wedges_begin) | (s.triangles_end < s.triangles_begin) | (s.corners_end < s.corners_begin) |
+             (s.updates_end < s.updates_begin) | (s.moves_end < s.moves_begin) | (s.vertex >= p);
+  if (bad) return true;
+  const size_t w_after = w + (s.wedges_end - s.wedges_begin), corners_after = 3 * (t + (s.triangles_end - s.triangles_begin));
+  for (uint32_t i = s.wedges_begin; i < s.wedges_end; ++i) bad |= (NW[i].position > p) | (NW[i].attributes >= rows);
+  for (uint32_t i = s.triangles_begin; i < s.triangles_end; ++i)
+    bad |= (NT[i].wedge[0] >= w_after) | (NT[i].wedge[1] >= w_after) | (NT[i].wedge[2] >= w_after);
+  for (uint32_t i = s.corners_begin; i < s.corners_end; ++i) bad |= (MC[i].corner >= corners_after) | (MC[i].wedge >= w_after);
+  for (uint32_t i = s.updates_begin; i < s.updates_end; ++i) bad |= (WU[i].wedge >= w) | (WU[i].attributes >= rows);
+  for (uint32_t i = s.moves_begin; i < s.moves_end; ++i) bad |= WM[i] >= w;
+  return bad;
+}
+
 // Applies splits [m.splits_applied, m.splits_applied + count) while their rows follow each other
 // (as every record built by progressive_from or decoded by proto does; a single split always
 // qualifies) and, when kChecked, every index a split uses is inside the counts it sees, writing
@@ -95,18 +114,10 @@ size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
     bool bad = (s.wedges_begin != rw) | (s.triangles_begin != rt) | (s.corners_begin != rc) | (s.updates_begin != ru) |
                (s.moves_begin != rm);
     if constexpr (kChecked) {
-      bad |= (s.wedges_end < rw) | (s.wedges_end > b.wedges_end) | (s.triangles_end < rt) |
-             (s.triangles_end > b.triangles_end) | (s.corners_end < rc) | (s.corners_end > b.corners_end) |
-             (s.updates_end < ru) | (s.updates_end > b.updates_end) | (s.moves_end < rm) | (s.moves_end > b.moves_end) |
-             (s.vertex >= p);
+      bad |= (s.wedges_end > b.wedges_end) | (s.triangles_end > b.triangles_end) | (s.corners_end > b.corners_end) |
+             (s.updates_end > b.updates_end) | (s.moves_end > b.moves_end);
       if (bad) break;
-      const size_t w_after = w + (s.wedges_end - rw), corners_after = 3 * (t + (s.triangles_end - rt));
-      for (uint32_t i = rw; i < s.wedges_end; ++i) bad |= (NW[i].position > p) | (NW[i].attributes >= rows);
-      for (uint32_t i = rt; i < s.triangles_end; ++i)
-        bad |= (NT[i].wedge[0] >= w_after) | (NT[i].wedge[1] >= w_after) | (NT[i].wedge[2] >= w_after);
-      for (uint32_t i = rc; i < s.corners_end; ++i) bad |= (MC[i].corner >= corners_after) | (MC[i].wedge >= w_after);
-      for (uint32_t i = ru; i < s.updates_end; ++i) bad |= (WU[i].wedge >= w) | (WU[i].attributes >= rows);
-      for (uint32_t i = rm; i < s.moves_end; ++i) bad |= WM[i] >= w;
+      bad = names_out_of_range(s, NW, NT, MC, WU, WM, rows, p, w, t);
     }
     if (bad) break;
     undo[k] = {pv[s.vertex], uint32_t(c), uint32_t(u)};
@@ -193,10 +204,11 @@ size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
   }
 }
 
-// One run, unchecked over the splits this mesh has applied before, checked beyond them.
+// One run, unchecked over the splits this mesh has applied before or the record vouches for,
+// checked beyond them.
 size_t refine_step(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
-  if (m.splits_applied < m.checked_splits)
-    return refine_run<false>(m, pm, std::min(count, m.checked_splits - m.splits_applied));
+  const size_t trusted = std::max(m.checked_splits, std::min(pm.verified_splits, pm.splits.size()));
+  if (m.splits_applied < trusted) return refine_run<false>(m, pm, std::min(count, trusted - m.splits_applied));
   size_t n = refine_run<true>(m, pm, count);
   m.checked_splits = std::max(m.checked_splits, m.splits_applied);
   return n;
@@ -248,6 +260,33 @@ RenderMesh render_base(const ProgressiveMesh& pm) {
   m.undo_corners.reserve(pm.moved_corners.size());
   m.undo_attributes.reserve(pm.wedge_updates.size() * pm.attribute_stride);
   return m;
+}
+
+Status verify_splits(ProgressiveMesh& pm) {
+  const Mesh& b = pm.base.mesh;
+  const size_t as = pm.attribute_stride, rows = as ? pm.attributes.size() / as : SIZE_MAX;
+  size_t k = std::min(pm.verified_splits, pm.splits.size());
+  const VertexSplit* prev = k ? &pm.splits[k - 1] : nullptr;
+  for (; k < pm.splits.size(); ++k) {
+    const VertexSplit& s = pm.splits[k];
+    const bool follows = prev ? (s.wedges_begin == prev->wedges_end) & (s.triangles_begin == prev->triangles_end) &
+                                    (s.corners_begin == prev->corners_end) & (s.updates_begin == prev->updates_end) &
+                                    (s.moves_begin == prev->moves_end)
+                              : (s.wedges_begin | s.triangles_begin | s.corners_begin | s.updates_begin | s.moves_begin) == 0;
+    const bool inside = (s.wedges_end <= pm.new_wedges.size()) & (s.triangles_end <= pm.new_triangles.size()) &
+                        (s.corners_end <= pm.moved_corners.size()) & (s.updates_end <= pm.wedge_updates.size()) &
+                        (s.moves_end <= pm.wedge_moves.size());
+    if (!follows || !inside ||
+        names_out_of_range(s, pm.new_wedges.data(), pm.new_triangles.data(), pm.moved_corners.data(), pm.wedge_updates.data(),
+                           pm.wedge_moves.data(), rows, b.position_count() + k, b.wedge_count() + s.wedges_begin,
+                           b.triangle_count() + s.triangles_begin)) {
+      pm.verified_splits = k;
+      return invalid_input("split " + std::to_string(k) + (follows && inside ? " names an index out of range" : "'s rows do not follow the previous split's"));
+    }
+    prev = &s;
+  }
+  pm.verified_splits = k;
+  return Status::ok();
 }
 
 Status refine(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {

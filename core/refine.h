@@ -83,11 +83,19 @@ RenderMesh render_base(const ProgressiveMesh& pm);
 // Applies splits [mesh.splits_applied, mesh.splits_applied + count) of `pm`.
 // Errors: kInvalidInput when a split names an index past the current counts (a corrupt record;
 // nothing of that split is applied), kNotFound when count runs past the end.
-// Each split is checked the first time this mesh applies it; a mesh that coarsens and refines
-// again (a client zooming out and in) replays those splits without the checks. So the record a
-// mesh follows may grow (more splits appended, as proto::decode_batch does) but must not change
-// in place; to follow another record, start from its render_base().
+// Each split past pm.verified_splits is checked the first time this mesh applies it; a mesh that
+// coarsens and refines again (a client zooming out and in) replays those splits without the
+// checks, and splits the record vouches for (verify_splits()) are never checked here. So the
+// record a mesh follows may grow (more splits appended, as proto::decode_batch does) but must not
+// change in place; to follow another record, start from its render_base().
 Status refine(RenderMesh& mesh, const ProgressiveMesh& pm, size_t count);
+
+// Checks the splits of `pm` past pm.verified_splits once, by refine's rule (every index inside the
+// counts the split sees, rows following each other from the first split on), and advances
+// pm.verified_splits past them, so that no render mesh checks them again. progressive_from() and
+// proto::decode_batch() call it on what they produce. Errors: kInvalidInput at the first bad
+// split (verified_splits then stops before it).
+Status verify_splits(ProgressiveMesh& pm);
 
 // Undoes the last `count` splits applied (at most splits_applied).
 void coarsen(RenderMesh& mesh, const ProgressiveMesh& pm, size_t count);

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cstring>
 
+#include "core/refine.h"
 #include "proto/byte_io.h"
 #include "proto/codec_internal.h"
 
@@ -594,6 +595,9 @@ Status decode_batch(const uint8_t* data, size_t size, DecodeState& st, const Dec
   pm.wedge_moves.insert(pm.wedge_moves.end(), out.wedge_moves.begin(), out.wedge_moves.end());
   pm.attributes.insert(pm.attributes.end(), out.attributes.begin(), out.attributes.end());
   if (pm.splits.size() == splits.size() && !splits.empty()) pm.base_error = splits.front().error;
+  // every index above was checked against the counts it saw; this records it in the form refine()
+  // trusts (and would catch a decoder that let one through)
+  if (Status v = core::verify_splits(pm); !v.is_ok()) return fail(corrupt("batch decodes to an invalid split: " + v.message()));
   ++st.batches_decoded;
   return Status::ok();
 }

@@ -1,3 +1,4 @@
+#include <functional>
 #include <gtest/gtest.h>
 
 #include <random>
@@ -164,6 +165,7 @@ TEST(Progressive, RowsOutOfOrderRefineToTheSameMesh) {
   s1.triangles_end = b2 + nt;
   s2.triangles_begin = b1;
   s2.triangles_end = b1 + nt;
+  shuffled.verified_splits = k;  // edited in place from split k on
   const size_t n = pm.splits.size();
   core::RenderMesh want = core::render_base(pm), got = core::render_base(shuffled);
   ASSERT_TRUE(core::refine(want, pm, n).is_ok());
@@ -185,6 +187,7 @@ TEST(Progressive, CorruptSplitInALongRunStopsThereAndKeepsWhatCameBefore) {
   while (k < n && corrupt.splits[k].corners_begin == corrupt.splits[k].corners_end) ++k;
   ASSERT_LT(k, n);
   corrupt.moved_corners[corrupt.splits[k].corners_begin].corner = uint32_t(3 * pm.faces_at(n) + 3);
+  corrupt.verified_splits = bad;  // edited in place from there on
   core::RenderMesh want = core::render_base(pm), got = core::render_base(corrupt);
   ASSERT_TRUE(core::refine(want, pm, k).is_ok());
   Status st = core::refine(got, corrupt, n);
@@ -220,6 +223,7 @@ TEST(Progressive, ReplayedSplitsMatchAndAnotherRecordIsCheckedAgain) {
   core::ProgressiveMesh corrupt = pm;
   const size_t k = n / 2;
   corrupt.splits[k].vertex = 1u << 30;
+  corrupt.verified_splits = k;  // the contract for editing a record in place
   Status st = core::refine(m, corrupt, n);
   EXPECT_EQ(st.code(), StatusCode::kInvalidInput);
   EXPECT_EQ(m.splits_applied, k);
@@ -230,6 +234,7 @@ TEST(Progressive, CorruptSplitIsRefusedAndNothingOfItApplied) {
   core::ProgressiveMesh pm = core::progressive_from(a, decimate_to_base(a));
   ASSERT_GT(pm.splits.size(), 2u);
   pm.splits[1].vertex = 1u << 30;
+  pm.verified_splits = 1;
   core::RenderMesh m = core::render_base(pm);
   ASSERT_TRUE(core::refine(m, pm, 1).is_ok());
   auto vertices = m.vertices;
@@ -239,6 +244,49 @@ TEST(Progressive, CorruptSplitIsRefusedAndNothingOfItApplied) {
   EXPECT_EQ(m.splits_applied, 1u);
   EXPECT_EQ(m.vertices, vertices);
   EXPECT_EQ(m.indices, indices);
+}
+
+TEST(Progressive, VerifySplitsVouchesForAValidRecordAndStopsAtTheFirstBadSplit) {
+  Asset a = test::make_bumpy_grid(12);
+  const core::ProgressiveMesh pm = core::progressive_from(a, decimate_to_base(a));
+  const size_t n = pm.splits.size();
+  ASSERT_GT(n, 10u);
+  EXPECT_EQ(pm.verified_splits, n);
+  core::ProgressiveMesh again = pm;
+  again.verified_splits = 0;
+  ASSERT_TRUE(core::verify_splits(again).is_ok());
+  EXPECT_EQ(again.verified_splits, n);
+
+  const size_t k = n / 2;
+  const core::VertexSplit& s = pm.splits[k];
+  ASSERT_LT(s.triangles_begin, s.triangles_end);
+  ASSERT_LT(s.corners_begin, s.corners_end);
+  ASSERT_LT(s.wedges_begin, s.wedges_end);
+  const size_t wedges_after = pm.wedges_at(k + 1), corners_after = 3 * pm.faces_at(k + 1);
+  // each edit names an index one past what split k sees, or breaks the row order
+  std::vector<std::function<void(core::ProgressiveMesh&)>> edits = {
+      [&](core::ProgressiveMesh& r) { r.splits[k].vertex = uint32_t(r.base.mesh.position_count() + k); },
+      [&](core::ProgressiveMesh& r) { r.new_triangles[s.triangles_begin].wedge[1] = uint32_t(wedges_after); },
+      [&](core::ProgressiveMesh& r) { r.moved_corners[s.corners_begin].corner = uint32_t(corners_after); },
+      [&](core::ProgressiveMesh& r) { r.moved_corners[s.corners_begin].wedge = uint32_t(wedges_after); },
+      [&](core::ProgressiveMesh& r) { r.new_wedges[s.wedges_begin].position = uint32_t(r.base.mesh.position_count() + k + 1); },
+      [&](core::ProgressiveMesh& r) { r.splits[k].corners_begin += 1; },
+  };
+  const size_t reordered = edits.size() - 1;  // rows elsewhere are legal for refine, which runs such a split alone
+  for (size_t e = 0; e < edits.size(); ++e) {
+    SCOPED_TRACE("edit " + std::to_string(e));
+    core::ProgressiveMesh bad = pm;
+    edits[e](bad);
+    bad.verified_splits = 0;
+    Status st = core::verify_splits(bad);
+    EXPECT_EQ(st.code(), StatusCode::kInvalidInput);
+    EXPECT_EQ(bad.verified_splits, k);
+    // a render mesh trusts the verified prefix and checks the rest itself
+    if (e == reordered) continue;
+    core::RenderMesh m = core::render_base(bad);
+    EXPECT_EQ(core::refine(m, bad, n).code(), StatusCode::kInvalidInput);
+    EXPECT_EQ(m.splits_applied, k);
+  }
 }
 
 }  // namespace

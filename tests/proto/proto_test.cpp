@@ -73,6 +73,7 @@ TEST(Proto, DecodedBatchesRebuildEveryPrefixExactlyAsCoreDoesOnTheQuantizedRecor
       const auto& b = enc->batches[k];
       Status ds = proto::decode_batch(b.data(), b.size(), *st);
       ASSERT_TRUE(ds.is_ok()) << "batch " << k << ": " << ds.to_string();
+      EXPECT_EQ(st->pm.verified_splits, st->pm.splits.size()) << "decoded splits are verified once, for every render mesh";
       size_t n = st->pm.splits.size() - client.splits_applied;
       ASSERT_TRUE(core::refine(client, st->pm, n).is_ok());
       ASSERT_TRUE(core::refine(reference, qpm, n).is_ok());
