@@ -10,6 +10,8 @@
 // corners are one adaptive bit per corner of C. Positions are quantized deltas (s's move, then
 // t relative to s), attributes residuals against a reference wedge named the same way.
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <cstring>
 
 #include "core/refine.h"
@@ -21,6 +23,8 @@ namespace internal {
 namespace {
 
 constexpr uint32_t kEscape = 63;
+// Normal prediction (version 2) needs max^2 exact in a double: the browser client computes it so.
+constexpr int kMaxPredictedNormalBits = 26;
 constexpr size_t kMaxPerSplit = 1u << 16;  // new wedges, triangles, moves, updates, extra corners
 
 // One split in the form both sides agree on (quantized, moved corners distinct).
@@ -56,6 +60,7 @@ struct Models {
   uint16_t wedge_at_t = kProbInit;
   BitTree<6> attr_ref;
   std::vector<SintModel> attr;
+  SintModel normal_predicted;  // version 2: the residual of the predicted normal component
   BitTree<6> tri_ref[3];
   uint16_t material_same = kProbInit, part_same = kProbInit;
   BitTree<6> move_ref, update_ref, corner_ref;
@@ -244,7 +249,94 @@ struct Coder {
   Models m;
   Context cx;
   std::vector<uint32_t> moved_target;  // per corner of C: wedge or none
-  explicit Coder(const Quantization& quant, size_t stride) : q(quant), m(stride) {}
+  mutable std::vector<int32_t> scratch;  // a row's residuals
+  int normal_at = -1;  // row offset of the normal when its largest component is predicted, else -1
+  int64_t nmax = 0;
+  // `major`: the batch format version being read or written (1 has no normal prediction)
+  Coder(const Quantization& quant, size_t stride, uint32_t major) : q(quant), m(stride), scratch(stride) {
+    if (major >= 2 && q.normal.bits >= 1 && q.normal.bits <= kMaxPredictedNormalBits && stride >= 2 * q.uv.size() + 3) {
+      normal_at = int(2 * q.uv.size());
+      nmax = int64_t(q.normal.max_q());
+    }
+  }
+
+  // FORMAT.md 4.3, version 2: the normal component that is largest in the reference row `ref`
+  // (zeros when null) is predicted from the row's other two components, as the unit normal's
+  // third; returns its row index, or -1 when nothing is predicted.
+  int predicted_component(const int32_t* ref) const {
+    if (normal_at < 0) return -1;
+    int best = 0;
+    int64_t largest = -1;
+    for (int k = 0; k < 3; ++k) {
+      const int64_t c = std::abs(2 * int64_t(ref ? ref[normal_at + k] : 0) - nmax);
+      if (c > largest) largest = c, best = k;
+    }
+    return normal_at + best;
+  }
+  // The prediction of row[j] (j from predicted_component(ref)) from row's other two normal
+  // components, in the centred units c = 2q - max (unit length <=> sum of c^2 = max^2): the
+  // rounded square root of what the other two leave, with the reference's sign.
+  int32_t predict_normal(const int32_t* row, int j, const int32_t* ref) const {
+    int64_t rest = nmax * nmax;
+    for (int k = normal_at; k < normal_at + 3; ++k)
+      if (k != j) {
+        const int64_t c = 2 * int64_t(row[k]) - nmax;
+        rest -= c * c;
+      }
+    const uint64_t x = rest > 0 ? uint64_t(rest) : 0;
+    uint64_t r = uint64_t(std::sqrt(double(x)));
+    while (r * r > x) --r;
+    while ((r + 1) * (r + 1) <= x) ++r;
+    if (x - r * r > r) ++r;  // to the nearest: (r + 1/2)^2 = r^2 + r + 1/4
+    const int64_t c = (2 * int64_t(ref ? ref[j] : 0) - nmax) < 0 ? -int64_t(r) : int64_t(r);
+    return int32_t((c + nmax + 1) / 2);  // c in [-max, max], so this is in [0, max]
+  }
+  // The residuals of row `a` against reference `ref` (zeros when null), in coding order in
+  // `res` (every component but the predicted one ascending, then the predicted one); returns the
+  // predicted component's row index or -1.
+  int residuals(const int32_t* a, const int32_t* ref, size_t stride, int32_t* res) const {
+    const int j = predicted_component(ref);
+    size_t n = 0;
+    for (size_t k = 0; k < stride; ++k)
+      if (int(k) != j) res[n++] = a[k] - (ref ? ref[k] : 0);
+    if (j >= 0) res[n] = a[j] - predict_normal(a, j, ref);
+    return j;
+  }
+  void encode_row(RangeEncoder& e, const int32_t* a, const int32_t* ref, size_t stride) {
+    int32_t* res = scratch.data();
+    const int j = residuals(a, ref, stride, res);
+    size_t n = 0;
+    for (size_t k = 0; k < stride; ++k)
+      if (int(k) != j) m.attr[k].encode(e, res[n++]);
+    if (j >= 0) m.normal_predicted.encode(e, res[n]);
+  }
+  long row_cost(const int32_t* a, const int32_t* ref, size_t stride) const {
+    int32_t* res = scratch.data();
+    residuals(a, ref, stride, res);
+    long c = 0;
+    for (size_t k = 0; k < stride; ++k) c += cost(zigzag(res[k]));
+    return c;
+  }
+  // Decodes a row against `ref` (zeros when null) into `out`; false when off the grid.
+  const char* decode_row(RangeDecoder& d, const int32_t* ref, size_t stride, int32_t* out) {
+    const int j = predicted_component(ref);
+    for (size_t k = 0; k < stride; ++k) {
+      if (int(k) == j) continue;
+      int32_t res;
+      if (!m.attr[k].decode(d, res)) return "attribute residual out of range";
+      const int64_t val = int64_t(ref ? ref[k] : 0) + res;
+      if (val < 0 || val > int64_t(max_attr(k))) return "attribute off the grid";
+      out[k] = int32_t(val);
+    }
+    if (j >= 0) {
+      int32_t res;
+      if (!m.normal_predicted.decode(d, res)) return "attribute residual out of range";
+      const int64_t val = int64_t(predict_normal(out, j, ref)) + res;
+      if (val < 0 || val > nmax) return "attribute off the grid";
+      out[j] = int32_t(val);
+    }
+    return "";
+  }
 
   uint32_t max_attr(size_t k) const {
     int d;
@@ -281,19 +373,15 @@ struct Coder {
       const int32_t* a = &sd.wedge_attr[size_t(j) * stride];
       // the reference with the cheapest residual: none (0), an L entry (1 + index)
       uint32_t best_sym = 0, best_w = 0;
-      long best = 0;
-      for (size_t k = 0; k < stride; ++k) best += cost(zigzag(a[k]));
+      long best = row_cost(a, nullptr, stride);
       for (size_t i = 0; i < cx.cands.size() && i + 1 < kEscape; ++i) {
         uint32_t w = cx.cands[i];
         if (w >= W && w - W >= j) continue;
-        const int32_t* r = attr_of(t, sd, w, W);
-        long c = 0;
-        for (size_t k = 0; k < stride; ++k) c += cost(zigzag(a[k] - r[k]));
+        long c = row_cost(a, attr_of(t, sd, w, W), stride);
         if (c < best) best = c, best_sym = uint32_t(i + 1), best_w = w;
       }
       m.attr_ref.encode(e, best_sym);
-      const int32_t* r = best_sym ? attr_of(t, sd, best_w, W) : nullptr;
-      for (size_t k = 0; k < stride; ++k) m.attr[k].encode(e, a[k] - (r ? r[k] : 0));
+      encode_row(e, a, best_sym ? attr_of(t, sd, best_w, W) : nullptr, stride);
     }
     sink(&FieldBits::connectivity);
     m.n_tris.encode(e, uint32_t(sd.tris.size()));
@@ -317,8 +405,7 @@ struct Coder {
       uint32_t w = sd.update_wedge[u];
       encode_ref(e, m.update_ref, cx, w, W);
       sink(&FieldBits::attributes);
-      for (size_t k = 0; k < stride; ++k)
-        m.attr[k].encode(e, sd.update_attr[u * stride + k] - t.wedge_attributes[size_t(w) * stride + k]);
+      encode_row(e, &sd.update_attr[u * stride], &t.wedge_attributes[size_t(w) * stride], stride);
     }
     sink(&FieldBits::connectivity);
     // moved corners: one bit per corner of C, then the others by id
@@ -389,13 +476,7 @@ struct Coder {
         if (w >= W && w - W >= j) return "attribute reference names a wedge not decoded yet";
         r = attr_of(t, sd, w, W);
       }
-      for (size_t k = 0; k < stride; ++k) {
-        int32_t res;
-        if (!m.attr[k].decode(d, res)) return "attribute residual out of range";
-        int64_t val = int64_t(r ? r[k] : 0) + res;
-        if (val < 0 || val > int64_t(max_attr(k))) return "attribute off the grid";
-        sd.wedge_attr[at + k] = int32_t(val);
-      }
+      if (const char* err = decode_row(d, r, stride, &sd.wedge_attr[at]); *err) return err;
     }
     uint32_t nt;
     if (!m.n_tris.decode(d, nt) || nt > kMaxPerSplit) return "new triangle count out of range";
@@ -426,13 +507,10 @@ struct Coder {
       uint32_t w;
       if (!decode_ref(d, m.update_ref, cx, W, w)) return "updated wedge out of range";
       sd.update_wedge.push_back(w);
-      for (size_t k = 0; k < stride; ++k) {
-        int32_t res;
-        if (!m.attr[k].decode(d, res)) return "attribute residual out of range";
-        int64_t val = int64_t(t.wedge_attributes[size_t(w) * stride + k]) + res;
-        if (val < 0 || val > int64_t(max_attr(k))) return "attribute off the grid";
-        sd.update_attr.push_back(int32_t(val));
-      }
+      const size_t at = sd.update_attr.size();
+      sd.update_attr.resize(at + stride);
+      if (const char* err = decode_row(d, &t.wedge_attributes[size_t(w) * stride], stride, &sd.update_attr[at]); *err)
+        return err;
     }
     for (size_t i = 0; i < cx.corners.size(); ++i) {
       if (!d.bit(m.moved[std::min<size_t>(i, 7)])) continue;
@@ -471,7 +549,7 @@ std::vector<uint8_t> encode_batch(const core::ProgressiveMesh& pm, const Quantiz
                                   size_t last, size_t max_bytes, size_t& end, FieldBits* bits) {
   std::vector<uint8_t> payload;
   RangeEncoder e(payload);
-  Coder coder(q, t.attribute_stride);
+  Coder coder(q, t.attribute_stride, uint32_t(kFormatMajor));
   SplitData sd;
   ByteWriter header;
   write_batch_header(header, first, 0, t);
@@ -503,9 +581,9 @@ Status decode_batch(const uint8_t* data, size_t size, DecodeState& st, const Dec
   r.skip(4);
   uint32_t major = r.u8(), minor = r.u8();
   r.u16();
-  if (major != uint32_t(kFormatMajor))
+  if (major < uint32_t(kOldestReadMajor) || major > uint32_t(kFormatMajor))
     return Status(StatusCode::kUnsupportedVersion, "batch format " + std::to_string(major) + "." + std::to_string(minor) +
-                                                        " (this build reads " + std::to_string(kFormatMajor) + ".x)");
+                                                        " (this build reads " + kReadsVersions + ")");
   uint32_t first = r.u32(), count = r.u32(), positions = r.u32(), wedges = r.u32(), triangles = r.u32(), payload = r.u32();
   if (!r.ok()) return corrupt("batch header is truncated");
   Topology& t = st.topology;
@@ -522,7 +600,7 @@ Status decode_batch(const uint8_t* data, size_t size, DecodeState& st, const Dec
   if (count > 64 + size_t(payload) * 64) return corrupt("batch split count is implausible for its size");
 
   RangeDecoder d(r.here(), payload);
-  Coder coder(st.quantization, t.attribute_stride);
+  Coder coder(st.quantization, t.attribute_stride, major);
   SplitData sd;
   if (!st.failed.empty()) return corrupt("an earlier batch failed (" + st.failed + "); decode again from the base");
   // Splits are checked one by one before they touch the topology; a batch that fails half way

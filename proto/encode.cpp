@@ -201,7 +201,7 @@ Status validate_manifest(const json& m) {
   if (!m.is_object()) return corrupt("manifest is not a JSON object");
   if (!m.contains("format") || !m["format"].is_object() || !is_uint(m["format"], "major") || !is_uint(m["format"], "minor"))
     return corrupt("manifest has no format version");
-  if (m["format"]["major"].get<uint64_t>() != uint64_t(kFormatMajor))
+  if (m["format"]["major"].get<uint64_t>() < uint64_t(kOldestReadMajor) || m["format"]["major"].get<uint64_t>() > uint64_t(kFormatMajor))
     return Status(StatusCode::kUnsupportedVersion, "manifest format major " + m["format"]["major"].dump());
   if (!m.contains("id") || !m["id"].is_string()) return corrupt("manifest has no id");
   if (!is_num(m, "diagonal")) return corrupt("manifest has no diagonal");

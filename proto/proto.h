@@ -32,8 +32,11 @@
 
 namespace veneer::proto {
 
-inline constexpr int kFormatMajor = 1;
+// The version this build writes, and the oldest major it still reads (FORMAT.md "Versions").
+inline constexpr int kFormatMajor = 2;
 inline constexpr int kFormatMinor = 0;
+inline constexpr int kOldestReadMajor = 1;
+inline constexpr const char* kReadsVersions = "1.x and 2.x";
 
 // One quantization grid: value = float(q) * (range / float(2^bits - 1)) + origin[i], in float
 // arithmetic, exactly as Draco dequantizes.

@@ -193,6 +193,10 @@ class RangeDecoder {
   }
 }
 
+// FORMAT.md: the versions this client reads (2.0 predicts a normal component, section 4.3)
+const OLDEST_MAJOR = 1, FORMAT_MAJOR = 2, READS = '1.x and 2.x';
+const MAX_PREDICTED_NORMAL_BITS = 26; // max^2 stays exact in a double
+
 const probs = (n) => new Uint16Array(n).fill(1024);
 const uintModel = () => ({ tree: probs(64), second: probs(33) });
 
@@ -208,6 +212,7 @@ class Models {
     this.nExtra = uintModel();
     this.flags = probs(3); // at_t, same_material, same_part
     this.attrRef = probs(64);
+    this.normalPredicted = uintModel();
     this.attr = [];
     for (let k = 0; k < stride; k++) this.attr.push(uintModel());
     this.triRef = [probs(64), probs(64), probs(64)];
@@ -252,7 +257,7 @@ function parseBaseHeader(bytes) {
   const r = new Reader(bytes, 4);
   const major = r.u8(), minor = r.u8();
   r.u16();
-  if (major !== 1) throw new VeneerError(`base mesh format ${major}.${minor} (this client reads 1.x)`);
+  if (major < OLDEST_MAJOR || major > FORMAT_MAJOR) throw new VeneerError(`base mesh format ${major}.${minor} (this client reads ${READS})`);
   const h = { P: r.u32('base header'), W: r.u32('base header'), F: r.u32('base header'), M: r.u32('base header'),
     N: r.u32('base header'), uvSets: r.u8('base header'), normals: r.u8('base header'), colors: r.u8('base header') };
   r.u8('base header');
@@ -373,6 +378,10 @@ class Topology {
     for (let c = 0; c < F * 3; c++) this.posCorners[this.wedgePos[this.cornerWedge[c]]].push(c);
     this.errorCode = 0;
     this.rowMax = h.rowGrids.map((gr) => gr.max);
+    // version 2: the normal's offset in a row when its largest component is predicted
+    this.normalAt = h.q.normal && h.q.normal.bits <= MAX_PREDICTED_NORMAL_BITS ? 2 * h.uvSets : -1;
+    this.nmax = h.q.normal ? h.q.normal.max : 0;
+    this.predict = false; // set per batch from its major version
     // split context
     this.corners = [];
     this.cands = [];
@@ -428,6 +437,57 @@ class Topology {
     return w < n ? w : -1;
   }
 
+  // FORMAT.md 4.3 (version 2): the row index of the normal component predicted from the other
+  // two (the largest in the reference, ref[refOff..], zeros when ref is null), or -1.
+  predictedComponent(ref, refOff) {
+    if (!this.predict || this.normalAt < 0) return -1;
+    const M = this.nmax, na = this.normalAt;
+    let best = 0, largest = -1;
+    for (let k = 0; k < 3; k++) {
+      const c = Math.abs(2 * (ref ? ref[refOff + na + k] : 0) - M);
+      if (c > largest) { largest = c; best = k; }
+    }
+    return na + best;
+  }
+  // The prediction of row component j from the row's other two normal components (out[at..]):
+  // in centred units c = 2q - max, the rounded square root of max^2 minus their squares, with the
+  // reference's sign. Integers below 2^53 throughout, so it equals the C++ decoder's.
+  predictNormal(out, at, j, ref, refOff) {
+    const M = this.nmax, na = this.normalAt;
+    let rest = M * M;
+    for (let k = na; k < na + 3; k++)
+      if (k !== j) { const c = 2 * out[at + k] - M; rest -= c * c; }
+    const x = rest > 0 ? rest : 0;
+    let r = Math.floor(Math.sqrt(x));
+    while (r * r > x) r--;
+    while ((r + 1) * (r + 1) <= x) r++;
+    if (x - r * r > r) r++;
+    const c = 2 * (ref ? ref[refOff + j] : 0) - M < 0 ? -r : r;
+    return Math.floor((c + M + 1) / 2);
+  }
+  // Decodes one attribute row against ref[refOff..] (zeros when ref is null) into out[at..];
+  // returns '' or what is wrong.
+  decodeRow(d, m, ref, refOff, out, at) {
+    const stride = this.stride, j = this.predictedComponent(ref, refOff);
+    while (out.length < at + stride) out.push(0); // no holes: j is written last
+    for (let k = 0; k < stride; k++) {
+      if (k === j) continue;
+      const res = d.sint(m.attr[k]);
+      if (Number.isNaN(res)) return 'attribute residual out of range';
+      const val = (ref ? ref[refOff + k] : 0) + res;
+      if (val < 0 || val > this.rowMax[k]) return 'attribute off the grid';
+      out[at + k] = val;
+    }
+    if (j >= 0) {
+      const res = d.sint(m.normalPredicted);
+      if (Number.isNaN(res)) return 'attribute residual out of range';
+      const val = this.predictNormal(out, at, j, ref, refOff) + res;
+      if (val < 0 || val > this.nmax) return 'attribute off the grid';
+      out[at + j] = val;
+    }
+    return '';
+  }
+
   // Decodes one split into this.sd (FORMAT.md 4.3); returns '' or what is wrong.
   decodeSplit(d, m) {
     const stride = this.stride, P = this.P, W = this.W, F = this.F, sd = this.sd;
@@ -469,14 +529,8 @@ class Topology {
         if (w >= W && w - W >= j) return 'attribute reference names a wedge not decoded yet';
         if (w < W) { refArr = this.wedgeAttr; refOff = w * stride; } else { refArr = sd.wedgeAttr; refOff = (w - W) * stride; }
       }
-      const at = sd.wedgeAttr.length;
-      for (let k = 0; k < stride; k++) {
-        const res = d.sint(m.attr[k]);
-        if (Number.isNaN(res)) return 'attribute residual out of range';
-        const val = (refArr ? refArr[refOff + k] : 0) + res;
-        if (val < 0 || val > this.rowMax[k]) return 'attribute off the grid';
-        sd.wedgeAttr[at + k] = val;
-      }
+      const err = this.decodeRow(d, m, refArr, refOff, sd.wedgeAttr, sd.wedgeAttr.length);
+      if (err) return err;
     }
     const nt = d.uint(m.nTris);
     if (nt < 0 || nt > MAX_PER_SPLIT) return 'new triangle count out of range';
@@ -515,13 +569,8 @@ class Topology {
       const w = this.ref(d, m.updateRef, W);
       if (w < 0) return 'updated wedge out of range';
       sd.updWedge.push(w);
-      for (let k = 0; k < stride; k++) {
-        const res = d.sint(m.attr[k]);
-        if (Number.isNaN(res)) return 'attribute residual out of range';
-        const val = this.wedgeAttr[w * stride + k] + res;
-        if (val < 0 || val > this.rowMax[k]) return 'attribute off the grid';
-        sd.updAttr.push(val);
-      }
+      const err = this.decodeRow(d, m, this.wedgeAttr, w * stride, sd.updAttr, sd.updAttr.length);
+      if (err) return err;
     }
     for (let i = 0; i < C.length; i++) {
       if (!d.bit(m.moved, Math.min(i, 7))) continue;
@@ -613,7 +662,7 @@ function decodeBatch(bytes, topo, rec) {
   const r = new Reader(bytes, 4);
   const major = r.u8(), minor = r.u8();
   r.u16();
-  if (major !== 1) throw new VeneerError(`batch format ${major}.${minor} (this client reads 1.x)`);
+  if (major < OLDEST_MAJOR || major > FORMAT_MAJOR) throw new VeneerError(`batch format ${major}.${minor} (this client reads ${READS})`);
   const first = r.u32('batch header'), count = r.u32('batch header'), positions = r.u32('batch header'),
     wedges = r.u32('batch header'), triangles = r.u32('batch header'), payload = r.u32('batch header');
   if (first !== rec.splits) throw corrupt(`batch starts at split ${first} but the mesh has ${rec.splits} splits applied`);
@@ -624,6 +673,7 @@ function decodeBatch(bytes, topo, rec) {
   if (count > 64 + payload * 64) throw corrupt('batch split count is implausible for its size');
   const d = new RangeDecoder(bytes, r.p, r.end);
   const m = new Models(topo.stride);
+  topo.predict = major >= 2;
   const q = topo.h.q, stride = topo.stride, rg = topo.h.rowGrids, rd = topo.h.rowDims;
   const mark = rec.mark();
   const fail = (msg) => {
@@ -707,7 +757,7 @@ function validateManifest(m) {
   const bad = (what) => { throw corrupt(`manifest: ${what}`); };
   const isUint = (v) => Number.isInteger(v) && v >= 0;
   if (!m || typeof m !== 'object') bad('not an object');
-  if (!m.format || m.format.major !== 1) bad(`format ${m.format && m.format.major} (this client reads 1.x)`);
+  if (!m.format || !(m.format.major >= OLDEST_MAJOR && m.format.major <= FORMAT_MAJOR)) bad(`format ${m.format && m.format.major} (this client reads ${READS})`);
   if (typeof m.id !== 'string') bad('id');
   if (!Number.isFinite(m.diagonal)) bad('diagonal');
   const b = m.base;

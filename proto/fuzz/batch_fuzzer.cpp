@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <string>
 
 #include "core/progressive.h"
 #include "core/refine.h"
@@ -26,7 +27,10 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   veneer::proto::DecodeState st = *g_state;
-  if (!veneer::proto::decode_batch(data, size, st).is_ok()) return 0;
+  veneer::Status s = veneer::proto::decode_batch(data, size, st);
+  // the decoder checks every index itself; its closing verify_splits() failing means it let one through
+  if (!s.is_ok() && s.message().find("decodes to an invalid split") != std::string::npos) __builtin_trap();
+  if (!s.is_ok()) return 0;
   veneer::core::RenderMesh m = veneer::core::render_base(st.pm);
   if (!veneer::core::refine(m, st.pm, st.pm.splits.size()).is_ok()) __builtin_trap();  // decoder let a bad split through
   for (uint32_t i : m.indices)

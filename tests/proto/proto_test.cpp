@@ -171,16 +171,19 @@ Golden golden_encoding() {
   return g;
 }
 
-std::string golden_name(size_t i) {
-  return test::data_dir() + "/golden/grid-v1.0." + (i == 0 ? std::string("base") : "batch" + std::to_string(i - 1));
+// The current version's files; older versions' files stay beside them and must keep decoding.
+const std::string kGoldenVersion = "v" + std::to_string(proto::kFormatMajor) + "." + std::to_string(proto::kFormatMinor);
+
+std::string golden_name(size_t i, const std::string& version = kGoldenVersion) {
+  return test::data_dir() + "/golden/grid-" + version + "." + (i == 0 ? std::string("base") : "batch" + std::to_string(i - 1));
 }
 
 // The format is frozen per version: the same input encodes to the same bytes. After a deliberate
 // change, bump the version and run with VENEER_UPDATE_GOLDEN=1 (keeping the old files).
-TEST(ProtoGolden, GridEncodesToTheV1GoldenBytes) {
+TEST(ProtoGolden, GridEncodesToTheCurrentVersionsGoldenBytes) {
   Golden g = golden_encoding();
   ASSERT_GE(g.files.size(), 3u) << "expected several batches at 512 bytes";
-  const std::string manifest_path = test::data_dir() + "/golden/grid-v1.0.manifest.json";
+  const std::string manifest_path = test::data_dir() + "/golden/grid-" + kGoldenVersion + ".manifest.json";
   const std::string manifest_text = g.enc.manifest.dump(1);
   if (std::getenv("VENEER_UPDATE_GOLDEN")) {
     for (size_t i = 0; i < g.files.size(); ++i) write_bytes(golden_name(i), g.files[i]);
@@ -198,18 +201,32 @@ TEST(ProtoGolden, GridEncodesToTheV1GoldenBytes) {
   EXPECT_EQ(std::string(manifest.begin(), manifest.end()), manifest_text) << manifest_path;
 }
 
-TEST(ProtoGolden, V1GoldenFilesStillDecodeToTheGrid) {
-  std::vector<uint8_t> base = read_bytes(golden_name(0));
-  ASSERT_FALSE(base.empty());
-  auto st = proto::decode_base(base.data(), base.size());
-  ASSERT_TRUE(st.is_ok()) << st.status().to_string();
-  for (size_t i = 1; test::exists(golden_name(i)); ++i) {
-    std::vector<uint8_t> b = read_bytes(golden_name(i));
-    ASSERT_TRUE(proto::decode_batch(b.data(), b.size(), *st).is_ok()) << golden_name(i);
+// Every version's golden files decode to the grid with its +z normals (2.0 codes normals
+// differently from 1.0).
+TEST(ProtoGolden, EveryVersionsGoldenFilesDecodeToTheGrid) {
+  for (const std::string version : {"v1.0", "v2.0"}) {
+    SCOPED_TRACE(version);
+    std::vector<uint8_t> base = read_bytes(golden_name(0, version));
+    ASSERT_FALSE(base.empty()) << golden_name(0, version);
+    auto st = proto::decode_base(base.data(), base.size());
+    ASSERT_TRUE(st.is_ok()) << st.status().to_string();
+    for (size_t i = 1; test::exists(golden_name(i, version)); ++i) {
+      std::vector<uint8_t> b = read_bytes(golden_name(i, version));
+      ASSERT_TRUE(proto::decode_batch(b.data(), b.size(), *st).is_ok()) << golden_name(i, version);
+    }
+    ASSERT_GT(st->pm.splits.size(), 0u);
+    core::RenderMesh m = core::render_base(st->pm);
+    ASSERT_TRUE(core::refine(m, st->pm, st->pm.splits.size()).is_ok());
+    EXPECT_EQ(m.indices.size() / 3, test::make_grid(12).mesh.triangle_count());
+    ASSERT_TRUE(st->pm.base.mesh.has_normals());
+    const size_t at = 3 + 2 * st->pm.base.mesh.uv.size();
+    size_t off = 0;
+    for (size_t w = 0; w * m.stride < m.vertices.size(); ++w) {
+      const float* n = &m.vertices[w * m.stride + at];
+      off += std::abs(n[0]) > 1e-2f || std::abs(n[1]) > 1e-2f || std::abs(n[2] - 1) > 1e-2f;
+    }
+    EXPECT_EQ(off, 0u) << "wedges whose normal is not +z";
   }
-  core::RenderMesh m = core::render_base(st->pm);
-  ASSERT_TRUE(core::refine(m, st->pm, st->pm.splits.size()).is_ok());
-  EXPECT_EQ(m.indices.size() / 3, test::make_grid(12).mesh.triangle_count());
 }
 
 Result<proto::DecodeState> decode_all(const Golden& g, size_t batches) {
@@ -245,8 +262,10 @@ TEST(ProtoRejects, WrongMagicAndVersion) {
   b[0] = 'X';
   EXPECT_EQ(proto::decode_base(b.data(), b.size()).status().code(), StatusCode::kCorrupt);
   b = g.enc.base;
-  b[4] = 2;  // major 2
-  EXPECT_EQ(proto::decode_base(b.data(), b.size()).status().code(), StatusCode::kUnsupportedVersion);
+  for (uint8_t major : {uint8_t(0), uint8_t(proto::kFormatMajor + 1)}) {  // before the oldest read, after the newest
+    b[4] = major;
+    EXPECT_EQ(proto::decode_base(b.data(), b.size()).status().code(), StatusCode::kUnsupportedVersion) << int(major);
+  }
   auto st = decode_all(g, 0);
   std::vector<uint8_t> batch = g.enc.batches[0];
   batch[4] = 9;
