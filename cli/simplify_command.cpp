@@ -51,6 +51,7 @@ int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o)
   size_t smallest = n;
   for (const auto& w : wanted) smallest = std::min(smallest, w.faces);
   o.target_faces = smallest;
+  o.keep_log = true;  // every level comes from the one run's collapse log
   ProgressBar bar("simplify");
   o.progress = [&](double f) {
     bar.update(f);

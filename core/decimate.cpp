@@ -314,6 +314,8 @@ class Decimator {
   double cos_free_angle_ = -1;     // kFree collapses may turn face normals this far in any stage
   std::vector<uint8_t> small_;     // per position: every face in a part under small_part_fraction
   size_t faces_ = 0;
+  size_t collapse_count_ = 0;
+  double error_sum_ = 0, error_max_ = 0;  // over the collapses taken
   size_t attr_stride_ = 0;
 
   // scratch, reused between collapses
@@ -828,14 +830,16 @@ void Decimator::perform(const Candidate& c, int stage) {
   uint32_t ef[3], apex[2];
   int nef;
   edge_faces(u, v, ef, &nef);
-  make_room(r.corner_changes, 3 * size_t(nef) + tris(u).size());
+  const bool log = opt_.keep_log;
+  if (log) make_room(r.corner_changes, 3 * size_t(nef) + tris(u).size());
   for (int i = 0; i < nef; ++i) {
     uint32_t t = ef[i];
     rec.removed_triangles[i] = t;
     for (uint32_t p : tpos_[t])
       if (p != u && p != v) apex[i] = p;
     tpos_[t] = {kNone, kNone, kNone};
-    for (int k = 0; k < 3; ++k) r.corner_changes.push_back({t * 3 + k, mesh_.triangles[t][k]});
+    if (log)
+      for (int k = 0; k < 3; ++k) r.corner_changes.push_back({t * 3 + k, mesh_.triangles[t][k]});
     --faces_;
   }
   for (uint32_t t : tris(u)) {
@@ -847,27 +851,29 @@ void Decimator::perform(const Candidate& c, int stage) {
     for (auto& [from, dst] : wedge_map_)
       if (from == w) to = dst;
     if (to == kNone) continue;  // rehomed: the corner keeps its wedge, the wedge moves to v
-    r.corner_changes.push_back({t * 3 + uint32_t(k), w});
+    if (log) r.corner_changes.push_back({t * 3 + uint32_t(k), w});
     mesh_.triangles[t][k] = to;
   }
   rec.moves_begin = uint32_t(r.wedge_moves.size());
-  make_room(r.wedge_moves, rehome_.size());
+  if (log) make_room(r.wedge_moves, rehome_.size());
   for (uint32_t w : rehome_) {
-    r.wedge_moves.push_back({w, mesh_.wedge_position[w]});
+    if (log) r.wedge_moves.push_back({w, mesh_.wedge_position[w]});
     mesh_.wedge_position[w] = v;
   }
   rec.moves_end = uint32_t(r.wedge_moves.size());
   if (new_attr_wedge_ != kNone) {
     uint32_t w = new_attr_wedge_;
-    make_room(r.wedge_changes, 1);
-    make_room(r.old_attributes, attr_stride_);
-    r.wedge_changes.push_back({w, uint32_t(r.old_attributes.size() / std::max<size_t>(attr_stride_, 1))});
-    for (auto& set : mesh_.uv) {
-      r.old_attributes.push_back(set[w][0]);
-      r.old_attributes.push_back(set[w][1]);
+    if (log) {
+      make_room(r.wedge_changes, 1);
+      make_room(r.old_attributes, attr_stride_);
+      r.wedge_changes.push_back({w, uint32_t(r.old_attributes.size() / std::max<size_t>(attr_stride_, 1))});
+      for (auto& set : mesh_.uv) {
+        r.old_attributes.push_back(set[w][0]);
+        r.old_attributes.push_back(set[w][1]);
+      }
+      if (mesh_.has_normals()) r.old_attributes.insert(r.old_attributes.end(), mesh_.normal[w].begin(), mesh_.normal[w].end());
+      if (mesh_.has_colors()) r.old_attributes.insert(r.old_attributes.end(), mesh_.color[w].begin(), mesh_.color[w].end());
     }
-    if (mesh_.has_normals()) r.old_attributes.insert(r.old_attributes.end(), mesh_.normal[w].begin(), mesh_.normal[w].end());
-    if (mesh_.has_colors()) r.old_attributes.insert(r.old_attributes.end(), mesh_.color[w].begin(), mesh_.color[w].end());
     size_t i = 0;
     for (auto& set : mesh_.uv) {
       set[w][0] = new_attr_[i++];
@@ -881,8 +887,13 @@ void Decimator::perform(const Candidate& c, int stage) {
   mesh_.positions[v] = rec.kept_after;
   rec.corners_end = uint32_t(r.corner_changes.size());
   rec.wedges_end = uint32_t(r.wedge_changes.size());
-  make_room(r.collapses, 1);
-  r.collapses.push_back(rec);
+  ++collapse_count_;
+  error_sum_ += double(rec.error);
+  error_max_ = std::max(error_max_, double(rec.error));
+  if (log) {
+    make_room(r.collapses, 1);
+    r.collapses.push_back(rec);
+  }
 
   // v's triangle list becomes the alive triangles of both (v's first, then u's, in order)
   list_.clear();
@@ -1229,7 +1240,7 @@ Status Decimator::run(DecimateResult* out) {
 
   // the undo log: a collapse removes two triangles (one on a border); the arrays beside it are
   // sized from what a collapse typically writes, and grow by a quarter when that is not enough
-  const size_t expected = nt > opt_.target_faces ? (nt - opt_.target_faces) / 2 * 26 / 25 + 16 : 0;
+  const size_t expected = nt > opt_.target_faces && opt_.keep_log ? (nt - opt_.target_faces) / 2 * 26 / 25 + 16 : 0;
   out->collapses.reserve(expected);
   out->corner_changes.reserve(expected * 11);
   out->wedge_changes.reserve(expected);
@@ -1304,13 +1315,9 @@ Status Decimator::run(DecimateResult* out) {
   }
   if (faces_ > opt_.target_faces) out->stop = opt_.paper ? StopReason::kThresholds : StopReason::kNoLegalCollapse;
   out->faces_out = faces_;
-  double sum = 0, mx = 0;
-  for (const Collapse& c : out->collapses) {
-    sum += c.error;
-    mx = std::max(mx, double(c.error));
-  }
-  out->max_error = mx;
-  out->mean_error = out->collapses.empty() ? 0 : sum / double(out->collapses.size());
+  out->collapse_count = collapse_count_;
+  out->max_error = error_max_;
+  out->mean_error = collapse_count_ ? error_sum_ / double(collapse_count_) : 0;
 
   for (uint32_t t = 0; t < nt; ++t)
     if (!alive(t)) mesh_.triangles[t] = {kNone, kNone, kNone};
@@ -1426,6 +1433,7 @@ Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& optio
   }
   r.asset = without_mesh(input);
   r.asset.mesh = compact(r.final_mesh);
+  if (!options.keep_log) r.final_mesh = Mesh{};  // part of the log
   for (const MeshEdge& e : mesh_edges(r.asset.mesh))
     if (e.kind == EdgeKind::kSeam) ++r.seam_edges_out;
   return r;

@@ -58,6 +58,13 @@ size_t ProgressiveMesh::record_bytes() const {
 
 ProgressiveMesh progressive_from(const Asset& input, const DecimateResult& r) {
   ProgressiveMesh pm;
+  if (r.final_mesh.triangles.empty() && !r.asset.mesh.triangles.empty()) {  // decimated without the log
+    pm.base = r.asset;
+    pm.attribute_stride = stride_of(r.asset.mesh);
+    pm.diagonal = bounding_box(input.mesh).diagonal();
+    make_levels(pm, {});
+    return pm;
+  }
   const Mesh& F = r.final_mesh;
   const size_t stride = stride_of(F);
   pm.attribute_stride = stride;
@@ -171,6 +178,7 @@ void make_levels(ProgressiveMesh& pm, const std::vector<size_t>& extra) {
 Result<ProgressiveMesh> build_progressive(const Asset& input, const ProgressiveOptions& options) {
   DecimateOptions d = options.decimate;
   d.target_faces = options.base_faces;
+  d.keep_log = true;
   auto r = decimate(input, d);
   if (!r.is_ok()) return r.status();
   ProgressiveMesh pm = progressive_from(input, *r);

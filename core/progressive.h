@@ -127,7 +127,8 @@ struct ProgressiveOptions {
 // Errors: those of decimate().
 Result<ProgressiveMesh> build_progressive(const Asset& input, const ProgressiveOptions& options);
 
-// Same, from a decimation result already computed (whose collapses the record inverts).
+// Same, from a decimation result already computed with DecimateOptions::keep_log (whose
+// collapses the record inverts); a result without the log gives its mesh alone, with no splits.
 ProgressiveMesh progressive_from(const Asset& input, const DecimateResult& result);
 
 // Adds the default level table (face counts halving from the full mesh down to the base) plus

@@ -8,6 +8,7 @@
 #include "core/decimate.h"
 #include "core/io/import.h"
 #include "core/mesh_query.h"
+#include "core/progressive.h"
 #include "tests/core/test_paths.h"
 #include "tests/support/mesh_factory.h"
 
@@ -59,6 +60,7 @@ size_t uv_seam_vertices(const core::Mesh& m) {
 core::DecimateResult run(const Asset& a, size_t target, bool paper, DecimateOptions o = {}) {
   o.target_faces = target;
   o.paper = paper;
+  o.keep_log = true;  // the tests read the collapse log
   auto r = core::decimate(a, o);
   EXPECT_TRUE(r.is_ok()) << r.status().to_string();
   return std::move(r).value();
@@ -299,6 +301,34 @@ TEST(Decimate, NormalTermKeepsSoftNormalsOnAFlatPanel) {
   }
   double e0 = mean_normal_error(geometric->asset.mesh), e1 = mean_normal_error(shaded->asset.mesh);
   EXPECT_LT(e1, 0.5 * e0) << "mean normal error at the input's vertices: geometry only " << e0 << ", with the normal term " << e1;
+}
+
+// The log is for progressive_from(); without it decimate() takes the same collapses and keeps
+// no undo record.
+TEST(Decimate, WithoutTheLogTheResultIsTheSameAndHoldsNoUndoRecord) {
+  Asset a = seamed_grid(12, true);
+  core::weld(a.mesh, 0);
+  DecimateOptions o;
+  o.target_faces = a.mesh.triangle_count() / 4;
+  auto lean = core::decimate(a, o);
+  o.keep_log = true;
+  auto logged = core::decimate(a, o);
+  ASSERT_TRUE(lean.is_ok() && logged.is_ok());
+  EXPECT_EQ(lean->asset.mesh.triangles, logged->asset.mesh.triangles);
+  EXPECT_EQ(lean->asset.mesh.positions, logged->asset.mesh.positions);
+  EXPECT_EQ(lean->asset.mesh.uv, logged->asset.mesh.uv);
+  EXPECT_EQ(lean->faces_out, logged->faces_out);
+  EXPECT_EQ(lean->collapse_count, logged->collapses.size());
+  EXPECT_GT(lean->collapse_count, 0u);
+  EXPECT_EQ(lean->max_error, logged->max_error);
+  EXPECT_EQ(lean->mean_error, logged->mean_error);
+  EXPECT_TRUE(lean->collapses.empty() && lean->corner_changes.empty() && lean->wedge_changes.empty() &&
+              lean->old_attributes.empty() && lean->final_mesh.triangles.empty());
+  EXPECT_FALSE(logged->corner_changes.empty());
+  // a record from the lean result is its mesh alone
+  core::ProgressiveMesh pm = core::progressive_from(a, *lean);
+  EXPECT_TRUE(pm.splits.empty());
+  EXPECT_EQ(pm.base.mesh.triangles, lean->asset.mesh.triangles);
 }
 
 TEST(Decimate, UndoLogRestoresTheInputExactly) {

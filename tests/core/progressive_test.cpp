@@ -43,6 +43,7 @@ std::vector<std::pair<std::string, Asset>> inputs() {
 core::DecimateResult decimate_to_base(const Asset& a) {
   core::DecimateOptions o;
   o.target_faces = 0;
+  o.keep_log = true;
   auto r = core::decimate(a, o);
   EXPECT_TRUE(r.is_ok()) << r.status().to_string();
   return std::move(r).value();
