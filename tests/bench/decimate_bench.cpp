@@ -16,7 +16,8 @@
 //
 // What is measured, per input and target = round(ratio * faces in):
 //   veneer    core::decimate(asset, {target}) in default mode, the whole call (its copy of the
-//             mesh, adjacency, quadrics, queue, the undo log, the compacted result). The input's
+//             mesh, adjacency, quadrics, queue, the compacted result; no collapse log, which only
+//             build_progressive asks for: DecimateOptions::keep_log). The input's
 //             image bytes are dropped before the bench (decimate copies the Asset into its
 //             result, images included, which would swamp the per-vertex figure).
 //   meshopt   meshopt_simplify (0.18) on the wedge vertex buffer: one float3 per wedge (its
@@ -681,7 +682,7 @@ int main(int argc, char** argv) {
      << "- Build: " << build << "\n\n"
      << "Per input and target = round(ratio x faces in):\n\n"
      << "- **Veneer**: `core::decimate(asset, {target})`, default mode (texture-preserving, relaxation stages), the "
-        "whole call. Image bytes are dropped from the input first (the call copies the Asset into its result).\n"
+        "whole call, without the collapse log (`keep_log`, which only the progressive builder asks for). Image bytes are dropped from the input first (the call copies the Asset into its result).\n"
      << "- **meshopt**: `meshopt_simplify` (0.18) on the wedge vertex buffer (a position per wedge) with the wedge "
         "index buffer (meshopt's welded index buffer: seams are coincident vertices), target_error 1.0, options 0. "
         "Positions only, no attribute error.\n"
