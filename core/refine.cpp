@@ -58,7 +58,7 @@ inline bool names_out_of_range(const VertexSplit& s, const NewWedge* NW, const N
 // compile time (the row copies then become a few moves instead of memcpy calls), -1 otherwise.
 // (Software prefetching of the next splits' targets was tried and measured no faster: the loop is
 // bound by its instructions and branches as much as by the cache.)
-template <int AS, bool kChecked>
+template <int AS, bool kChecked, bool kUndo>
 size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
   if (count == 0) return 0;
   const VertexSplit* S = pm.splits.data() + m.splits_applied;
@@ -70,9 +70,11 @@ size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
       b.moves_end > pm.wedge_moves.size())
     return 0;
   const size_t as = AS >= 0 ? size_t(AS) : pm.attribute_stride, stride = m.stride;
-  const size_t W0 = m.wedge_position.size(), T0 = m.indices.size() / 3, P0 = m.positions, C0 = m.undo_corners.size(),
-               A0 = m.undo_attributes.size(), U0 = m.undo.size();
+  const size_t W0 = m.wedge_position.size(), T0 = m.indices.size() / 3, P0 = m.positions, U0 = m.splits_applied;
   if (P0 != m.position_values.size() || P0 != m.first_wedge.size() || stride != 3 + as || as != pm.attribute_stride) return 0;
+  // kUndo: the log ends at this split and grows with the run; else it holds the run's entries
+  if (kUndo ? m.undo.size() != U0 : m.undo.size() < U0 + count) return 0;
+  const size_t C0 = kUndo ? m.undo_corners.size() : 0, A0 = kUndo ? m.undo_attributes.size() : 0;
   const size_t nw = b.wedges_end - a.wedges_begin, nt = b.triangles_end - a.triangles_begin,
                nc = b.corners_end - a.corners_begin, nu = b.updates_end - a.updates_begin;
   m.wedge_position.resize(W0 + nw);
@@ -83,9 +85,11 @@ size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
   m.triangle_part.resize(T0 + nt);
   m.position_values.resize(P0 + count);
   m.first_wedge.resize(P0 + count);
-  m.undo.resize(U0 + count);
-  m.undo_corners.resize(C0 + nc);
-  m.undo_attributes.resize(A0 + nu * as);
+  if (kUndo) {
+    m.undo.resize(U0 + count);
+    m.undo_corners.resize(C0 + nc);
+    m.undo_attributes.resize(A0 + nu * as);
+  }
 
   uint32_t* wp = m.wedge_position.data();
   uint32_t* nx = m.next_wedge.data();
@@ -120,7 +124,7 @@ size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
       bad = names_out_of_range(s, NW, NT, MC, WU, WM, rows, p, w, t);
     }
     if (bad) break;
-    undo[k] = {pv[s.vertex], uint32_t(c), uint32_t(u)};
+    if (kUndo) undo[k] = {pv[s.vertex], uint32_t(c), uint32_t(u)};
     pv[s.vertex] = s.vertex_position;
     for (uint32_t x = fw[s.vertex]; x != kNone; x = nx[x]) std::memcpy(V + size_t(x) * stride, s.vertex_position.data(), 12);
     const uint32_t tp = uint32_t(p++);
@@ -148,7 +152,7 @@ size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
     }
     for (uint32_t i = ru; i < s.updates_end; ++i, u += as) {
       float* v = V + size_t(WU[i].wedge) * stride + 3;
-      std::memcpy(undo_a + u, v, row_bytes);
+      if (kUndo) std::memcpy(undo_a + u, v, row_bytes);
       std::memcpy(v, attr + size_t(WU[i].attributes) * as, row_bytes);
     }
     auto put_triangle = [&](uint32_t i) {
@@ -166,7 +170,7 @@ size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
       for (uint32_t i = rt; i < s.triangles_end; ++i) put_triangle(i);
     }
     for (uint32_t i = rc; i < s.corners_end; ++i, ++c) {
-      undo_c[c] = idx[MC[i].corner];
+      if (kUndo) undo_c[c] = idx[MC[i].corner];
       idx[MC[i].corner] = MC[i].wedge;
     }
     rw = s.wedges_end;
@@ -183,33 +187,38 @@ size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
   m.triangle_part.resize(t);
   m.position_values.resize(p);
   m.first_wedge.resize(p);
-  m.undo.resize(U0 + k);
-  m.undo_corners.resize(c);
-  m.undo_attributes.resize(u);
+  if (kUndo) {
+    m.undo.resize(U0 + k);
+    m.undo_corners.resize(c);
+    m.undo_attributes.resize(u);
+  }
   m.positions = p;
   m.splits_applied += k;
   return k;
 }
 
-template <bool kChecked>
+template <bool kChecked, bool kUndo>
 size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
   switch (pm.attribute_stride) {  // the usual rows: UVs, + normal, + a second UV set, + colour
-    case 0: return refine_run<0, kChecked>(m, pm, count);
-    case 2: return refine_run<2, kChecked>(m, pm, count);
-    case 4: return refine_run<4, kChecked>(m, pm, count);
-    case 5: return refine_run<5, kChecked>(m, pm, count);
-    case 7: return refine_run<7, kChecked>(m, pm, count);
-    case 9: return refine_run<9, kChecked>(m, pm, count);
-    default: return refine_run<-1, kChecked>(m, pm, count);
+    case 0: return refine_run<0, kChecked, kUndo>(m, pm, count);
+    case 2: return refine_run<2, kChecked, kUndo>(m, pm, count);
+    case 4: return refine_run<4, kChecked, kUndo>(m, pm, count);
+    case 5: return refine_run<5, kChecked, kUndo>(m, pm, count);
+    case 7: return refine_run<7, kChecked, kUndo>(m, pm, count);
+    case 9: return refine_run<9, kChecked, kUndo>(m, pm, count);
+    default: return refine_run<-1, kChecked, kUndo>(m, pm, count);
   }
 }
 
-// One run, unchecked over the splits this mesh has applied before or the record vouches for,
-// checked beyond them.
+// One run: unchecked over the splits this mesh has applied before or the record vouches for,
+// checked beyond them; without writing the undo log over the splits whose entries it still
+// holds (splits undone by coarsen() and now applied again to the same state).
 size_t refine_step(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
+  const size_t k = m.splits_applied;
+  if (k < m.undo.size()) return refine_run<false, false>(m, pm, std::min(count, m.undo.size() - k));
   const size_t trusted = std::max(m.checked_splits, std::min(pm.verified_splits, pm.splits.size()));
-  if (m.splits_applied < trusted) return refine_run<false>(m, pm, std::min(count, trusted - m.splits_applied));
-  size_t n = refine_run<true>(m, pm, count);
+  if (k < trusted) return refine_run<false, true>(m, pm, std::min(count, trusted - k));
+  size_t n = refine_run<true, true>(m, pm, count);
   m.checked_splits = std::max(m.checked_splits, m.splits_applied);
   return n;
 }
@@ -262,6 +271,17 @@ RenderMesh render_base(const ProgressiveMesh& pm) {
   return m;
 }
 
+namespace {
+// Forgets the undo entries of splits past the ones applied (they describe another record's).
+void drop_undone(RenderMesh& m) {
+  const size_t k = m.splits_applied;
+  if (k >= m.undo.size()) return;
+  m.undo_corners.resize(m.undo[k].corners_begin);
+  m.undo_attributes.resize(m.undo[k].updates_begin);
+  m.undo.resize(k);
+}
+}  // namespace
+
 Status verify_splits(ProgressiveMesh& pm) {
   const Mesh& b = pm.base.mesh;
   const size_t as = pm.attribute_stride, rows = as ? pm.attributes.size() / as : SIZE_MAX;
@@ -295,6 +315,7 @@ Status refine(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
   if (m.checked_record != &pm) {  // another record: nothing of it is checked yet
     m.checked_record = &pm;
     m.checked_splits = 0;
+    drop_undone(m);  // and the log of splits undone belongs to the old one
   }
   // a split whose rows lie elsewhere in the tables starts a run of its own; one refused even
   // alone names an index out of range
@@ -313,10 +334,8 @@ void coarsen(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
   for (size_t n = 0; n < count; ++n) {
     const size_t k = --m.splits_applied;
     const VertexSplit& s = pm.splits[k];
-    const RenderMesh::Undo u = m.undo.back();
-    m.undo.pop_back();
+    const RenderMesh::Undo u = m.undo[k];  // kept: refining again replays this split without rewriting it
     for (uint32_t i = s.corners_end; i-- > s.corners_begin;) m.indices[pm.moved_corners[i].corner] = m.undo_corners[u.corners_begin + (i - s.corners_begin)];
-    m.undo_corners.resize(u.corners_begin);
     size_t tris = m.indices.size() / 3 - (s.triangles_end - s.triangles_begin);
     m.indices.resize(tris * 3);
     m.triangle_material.resize(tris);
@@ -325,7 +344,6 @@ void coarsen(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
       float* v = &m.vertices[size_t(pm.wedge_updates[i].wedge) * m.stride + 3];
       std::memcpy(v, &m.undo_attributes[u.updates_begin + size_t(i - s.updates_begin) * as], as * sizeof(float));
     }
-    m.undo_attributes.resize(u.updates_begin);
     for (uint32_t i = s.moves_end; i-- > s.moves_begin;) {
       uint32_t w = pm.wedge_moves[i];
       unlink(m, w);

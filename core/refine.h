@@ -63,7 +63,9 @@ struct RenderMesh {
   Buffer<uint32_t> next_wedge;             // per wedge, next wedge at the same position
   Buffer<Vec3> position_values;
 
-  // undo log: per applied split, where its overwritten values start
+  // undo log: per split applied, where its overwritten values start. coarsen() keeps the entries
+  // of the splits it undoes: refining again to the same state overwrites the same values, so
+  // those splits are replayed without writing the log (undo.size() >= splits_applied)
   struct Undo {
     Vec3 vertex_position;
     uint32_t corners_begin, updates_begin;

@@ -247,6 +247,58 @@ TEST(Progressive, CorruptSplitIsRefusedAndNothingOfItApplied) {
   EXPECT_EQ(m.indices, indices);
 }
 
+// coarsen() keeps the undo entries of what it undoes and refine() replays those splits without
+// rewriting them: any walk up and down the sequence lands on the buffers of a direct refine.
+TEST(Progressive, ZoomingInAndOutInAnyStepsGivesTheBuffersOfADirectRefine) {
+  Asset a = test::make_bumpy_grid(12);
+  const core::ProgressiveMesh pm = core::progressive_from(a, decimate_to_base(a));
+  const size_t n = pm.splits.size();
+  ASSERT_GT(n, 20u);
+  core::RenderMesh m = core::render_base(pm);
+  std::mt19937 rng(7);
+  for (int step = 0; step < 40; ++step) {
+    const size_t to = std::uniform_int_distribution<size_t>(0, n)(rng);
+    if (to > m.splits_applied)
+      ASSERT_TRUE(core::refine(m, pm, to - m.splits_applied).is_ok());
+    else
+      core::coarsen(m, pm, m.splits_applied - to);
+    core::RenderMesh want = core::render_base(pm);
+    ASSERT_TRUE(core::refine(want, pm, to).is_ok());
+    SCOPED_TRACE("step " + std::to_string(step) + " at " + std::to_string(to));
+    expect_same_buffers(m, want);
+  }
+  core::coarsen(m, pm, m.splits_applied);
+  expect_same_buffers(m, core::render_base(pm));
+}
+
+// The undo entries kept past the applied splits belong to the record that wrote them: a mesh
+// handed another record writes its own, so coarsening that record still restores the base.
+TEST(Progressive, AnotherRecordDoesNotReplayTheUndoEntriesOfTheFirst) {
+  Asset a = test::make_bumpy_grid(12);
+  const core::ProgressiveMesh pm = core::progressive_from(a, decimate_to_base(a));
+  const size_t n = pm.splits.size();
+  size_t k = n / 2;
+  while (k < n && pm.splits[k].corners_end - pm.splits[k].corners_begin < 1) ++k;
+  ASSERT_LT(k, n);
+  // the other record moves a different corner at split k (one of the base's, still valid)
+  core::ProgressiveMesh other = pm;
+  core::MovedCorner& mc = other.moved_corners[other.splits[k].corners_begin];
+  mc.corner = mc.corner == 0 ? 3 : 0;
+  other.verified_splits = k;
+  core::RenderMesh m = core::render_base(pm);
+  ASSERT_TRUE(core::refine(m, pm, n).is_ok());
+  core::coarsen(m, pm, n - k);
+  ASSERT_TRUE(core::refine(m, other, n - k).is_ok());
+  core::RenderMesh want = core::render_base(other);
+  ASSERT_TRUE(core::refine(want, other, n).is_ok());
+  expect_same_buffers(m, want);
+  core::coarsen(m, other, n - k);
+  core::coarsen(want, other, n - k);
+  expect_same_buffers(m, want);
+  core::coarsen(m, other, k);
+  expect_same_buffers(m, core::render_base(pm));
+}
+
 TEST(Progressive, VerifySplitsVouchesForAValidRecordAndStopsAtTheFirstBadSplit) {
   Asset a = test::make_bumpy_grid(12);
   const core::ProgressiveMesh pm = core::progressive_from(a, decimate_to_base(a));
