@@ -301,7 +301,10 @@ Status verify_splits(ProgressiveMesh& pm) {
                            pm.wedge_moves.data(), rows, b.position_count() + k, b.wedge_count() + s.wedges_begin,
                            b.triangle_count() + s.triangles_begin)) {
       pm.verified_splits = k;
-      return invalid_input("split " + std::to_string(k) + (follows && inside ? " names an index out of range" : "'s rows do not follow the previous split's"));
+      const char* what = !follows ? "'s rows do not follow the previous split's"
+                         : !inside ? "'s rows run past the record's tables"
+                                   : " names an index out of range";
+      return invalid_input("split " + std::to_string(k) + what);
     }
     prev = &s;
   }

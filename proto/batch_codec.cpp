@@ -317,7 +317,7 @@ struct Coder {
     for (size_t k = 0; k < stride; ++k) c += cost(zigzag(res[k]));
     return c;
   }
-  // Decodes a row against `ref` (zeros when null) into `out`; false when off the grid.
+  // Decodes a row against `ref` (zeros when null) into `out`; returns "" or what is wrong.
   const char* decode_row(RangeDecoder& d, const int32_t* ref, size_t stride, int32_t* out) {
     const int j = predicted_component(ref);
     for (size_t k = 0; k < stride; ++k) {
