@@ -250,10 +250,12 @@ struct Coder {
   Context cx;
   std::vector<uint32_t> moved_target;  // per corner of C: wedge or none
   mutable std::vector<int32_t> scratch;  // a row's residuals
+  std::vector<int64_t> row_max;          // the grid maximum of each row component
   int normal_at = -1;  // row offset of the normal when its largest component is predicted, else -1
   int64_t nmax = 0;
   // `major`: the batch format version being read or written (1 has no normal prediction)
   Coder(const Quantization& quant, size_t stride, uint32_t major) : q(quant), m(stride), scratch(stride) {
+    for (size_t k = 0; k < stride; ++k) row_max.push_back(int64_t(max_attr(k)));
     if (major >= 2 && q.normal.bits >= 1 && q.normal.bits <= kMaxPredictedNormalBits && stride >= 2 * q.uv.size() + 3) {
       normal_at = int(2 * q.uv.size());
       nmax = int64_t(q.normal.max_q());
@@ -325,7 +327,7 @@ struct Coder {
       int32_t res;
       if (!m.attr[k].decode(d, res)) return "attribute residual out of range";
       const int64_t val = int64_t(ref ? ref[k] : 0) + res;
-      if (val < 0 || val > int64_t(max_attr(k))) return "attribute off the grid";
+      if (val < 0 || val > row_max[k]) return "attribute off the grid";
       out[k] = int32_t(val);
     }
     if (j >= 0) {
@@ -604,26 +606,34 @@ Status decode_batch(const uint8_t* data, size_t size, DecodeState& st, const Dec
   SplitData sd;
   if (!st.failed.empty()) return corrupt("an earlier batch failed (" + st.failed + "); decode again from the base");
   // Splits are checked one by one before they touch the topology; a batch that fails half way
-  // leaves pm untouched (its rows are committed at the end) and the state marked failed.
+  // leaves pm as it was (its tables are cut back to their sizes before the batch) and the state
+  // marked failed.
   Topology& trial = t;
+  core::ProgressiveMesh& pm = st.pm;
+  const size_t n_splits = pm.splits.size(), n_wedges = pm.new_wedges.size(), n_tris = pm.new_triangles.size(),
+               n_corners = pm.moved_corners.size(), n_updates = pm.wedge_updates.size(), n_moves = pm.wedge_moves.size(),
+               n_attributes = pm.attributes.size();
   auto fail = [&](Status s) {
+    pm.splits.resize(n_splits);
+    pm.new_wedges.resize(n_wedges);
+    pm.new_triangles.resize(n_tris);
+    pm.moved_corners.resize(n_corners);
+    pm.wedge_updates.resize(n_updates);
+    pm.wedge_moves.resize(n_moves);
+    pm.attributes.resize(n_attributes);
+    pm.verified_splits = std::min(pm.verified_splits, n_splits);
     st.failed = s.message();
     return s;
   };
-  core::ProgressiveMesh& pm = st.pm;
-  core::ProgressiveMesh out;  // rows of this batch
-  out.attribute_stride = pm.attribute_stride;
   const size_t stride = pm.attribute_stride;
-  std::vector<core::VertexSplit> splits;
-  splits.reserve(std::min<size_t>(count, 1u << 16));
+  pm.splits.reserve(n_splits + std::min<size_t>(count, 1u << 16));
   const Quantization& q = st.quantization;
   auto dequant_row = [&](const int32_t* a) {
-    const size_t at = out.attributes.size();
-    out.attributes.resize(at + stride);
-    q.dequantize_row(a, &out.attributes[at]);
+    const size_t at = pm.attributes.size();
+    pm.attributes.resize(at + stride);
+    q.dequantize_row(a, &pm.attributes[at]);
   };
-  const size_t rows0 = stride ? pm.attributes.size() / stride : 0;
-  auto rows = [&] { return uint32_t(rows0 + (stride ? out.attributes.size() / stride : 0)); };
+  auto rows = [&] { return uint32_t(stride ? pm.attributes.size() / stride : 0); };
   for (uint32_t i = 0; i < count; ++i) {
     const char* err = coder.decode(d, trial, sd);
     if (*err) return fail(corrupt("batch split " + std::to_string(first + i) + ": " + err));
@@ -637,42 +647,33 @@ Status decode_batch(const uint8_t* data, size_t size, DecodeState& st, const Dec
       s.new_position[size_t(dd)] = q.position.dequantize(sd.qt[size_t(dd)], dd);
     }
     s.error = error_value(sd.error_code);
-    const size_t base_tris = pm.new_triangles.size(), base_wedges = pm.new_wedges.size(), base_corners = pm.moved_corners.size(),
-                 base_updates = pm.wedge_updates.size(), base_moves = pm.wedge_moves.size();
-    s.wedges_begin = uint32_t(base_wedges + out.new_wedges.size());
+    s.wedges_begin = uint32_t(pm.new_wedges.size());
     for (size_t j = 0; j < sd.wedge_pos.size(); ++j) {
-      out.new_wedges.push_back({sd.wedge_pos[j], stride ? rows() : 0});
+      pm.new_wedges.push_back({sd.wedge_pos[j], rows()});
       if (stride) dequant_row(&sd.wedge_attr[j * stride]);
     }
-    s.wedges_end = uint32_t(base_wedges + out.new_wedges.size());
-    s.triangles_begin = uint32_t(base_tris + out.new_triangles.size());
+    s.wedges_end = uint32_t(pm.new_wedges.size());
+    s.triangles_begin = uint32_t(pm.new_triangles.size());
     for (size_t j = 0; j < sd.tris.size(); ++j)
-      out.new_triangles.push_back({{sd.tris[j][0], sd.tris[j][1], sd.tris[j][2]}, sd.tri_material[j], sd.tri_part[j]});
-    s.triangles_end = uint32_t(base_tris + out.new_triangles.size());
-    s.corners_begin = uint32_t(base_corners + out.moved_corners.size());
-    for (const auto& [c, w] : sd.corners) out.moved_corners.push_back({c, w});
-    s.corners_end = uint32_t(base_corners + out.moved_corners.size());
-    s.updates_begin = uint32_t(base_updates + out.wedge_updates.size());
+      pm.new_triangles.push_back({{sd.tris[j][0], sd.tris[j][1], sd.tris[j][2]}, sd.tri_material[j], sd.tri_part[j]});
+    s.triangles_end = uint32_t(pm.new_triangles.size());
+    s.corners_begin = uint32_t(pm.moved_corners.size());
+    for (const auto& [c, w] : sd.corners) pm.moved_corners.push_back({c, w});
+    s.corners_end = uint32_t(pm.moved_corners.size());
+    s.updates_begin = uint32_t(pm.wedge_updates.size());
     for (size_t u = 0; u < sd.update_wedge.size(); ++u) {
-      out.wedge_updates.push_back({sd.update_wedge[u], stride ? rows() : 0});
+      pm.wedge_updates.push_back({sd.update_wedge[u], rows()});
       if (stride) dequant_row(&sd.update_attr[u * stride]);
     }
-    s.updates_end = uint32_t(base_updates + out.wedge_updates.size());
-    s.moves_begin = uint32_t(base_moves + out.wedge_moves.size());
-    out.wedge_moves.insert(out.wedge_moves.end(), sd.moves.begin(), sd.moves.end());
-    s.moves_end = uint32_t(base_moves + out.wedge_moves.size());
-    splits.push_back(s);
+    s.updates_end = uint32_t(pm.wedge_updates.size());
+    s.moves_begin = uint32_t(pm.wedge_moves.size());
+    pm.wedge_moves.insert(pm.wedge_moves.end(), sd.moves.begin(), sd.moves.end());
+    s.moves_end = uint32_t(pm.wedge_moves.size());
+    pm.splits.push_back(s);
     apply(trial, sd);
   }
   if (d.overrun() > 4) return fail(corrupt("batch payload is truncated"));
-  pm.splits.insert(pm.splits.end(), splits.begin(), splits.end());
-  pm.new_wedges.insert(pm.new_wedges.end(), out.new_wedges.begin(), out.new_wedges.end());
-  pm.new_triangles.insert(pm.new_triangles.end(), out.new_triangles.begin(), out.new_triangles.end());
-  pm.moved_corners.insert(pm.moved_corners.end(), out.moved_corners.begin(), out.moved_corners.end());
-  pm.wedge_updates.insert(pm.wedge_updates.end(), out.wedge_updates.begin(), out.wedge_updates.end());
-  pm.wedge_moves.insert(pm.wedge_moves.end(), out.wedge_moves.begin(), out.wedge_moves.end());
-  pm.attributes.insert(pm.attributes.end(), out.attributes.begin(), out.attributes.end());
-  if (pm.splits.size() == splits.size() && !splits.empty()) pm.base_error = splits.front().error;
+  if (n_splits == 0 && !pm.splits.empty()) pm.base_error = pm.splits.front().error;
   // every index above was checked against the counts it saw; this records it in the form refine()
   // trusts (and would catch a decoder that let one through)
   if (Status v = core::verify_splits(pm); !v.is_ok()) return fail(corrupt("batch decodes to an invalid split: " + v.message()));
