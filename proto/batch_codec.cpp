@@ -65,8 +65,11 @@ struct Models {
   uint16_t material_same = kProbInit, part_same = kProbInit;
   BitTree<6> move_ref, update_ref, corner_ref;
   uint16_t moved[8];
+  uint16_t moved_side[3][8];  // version 2: per predicted side (s, t, unknown) and corner index
   explicit Models(size_t stride) : attr(stride) {
     for (auto& m : moved) m = uint16_t(kProbInit);
+    for (auto& side : moved_side)
+      for (auto& m : side) m = uint16_t(kProbInit);
   }
 };
 
@@ -107,6 +110,68 @@ struct Context {
   }
   // L index of w, or -1
   int64_t find(uint32_t w) const { return w < mark.size() && mark[w] == stamp ? int64_t(slot[w]) : -1; }
+
+  // Version 2 (FORMAT.md 4.3, "Fan side"): for each corner of C, which side of the split its
+  // triangle falls on, read from the new triangles: 1 when it goes with t (its corner at s will
+  // likely name another wedge), 0 when it stays with s, 2 when the new triangles do not say.
+  // `position_of(w)` is the position of wedge w (new wedges included); tp is t's id.
+  std::vector<uint8_t> side;
+  std::vector<uint32_t> next_pos, prev_pos;
+  template <class PositionOf>
+  void predict_sides(const Topology& t, uint32_t s, uint32_t tp, const std::vector<std::array<uint32_t, 3>>& tris,
+                     PositionOf position_of) {
+    const size_t n = corners.size();
+    side.assign(n, 2);
+    next_pos.resize(n);
+    prev_pos.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+      const uint32_t c = corners[i], b = c - c % 3;
+      next_pos[i] = t.wedge_position[t.corner_wedge[b + (c % 3 + 1) % 3]];
+      prev_pos[i] = t.wedge_position[t.corner_wedge[b + (c % 3 + 2) % 3]];
+    }
+    uint32_t cut[2];
+    size_t seeds[2], ncut = 0;
+    for (const auto& tri : tris) {
+      uint32_t p[3];
+      for (int k = 0; k < 3; ++k) p[k] = position_of(tri[size_t(k)]);
+      int is = -1, it = -1;
+      for (int k = 0; k < 3; ++k) {
+        if (p[k] == s) is = k;
+        if (p[k] == tp) it = k;
+      }
+      if (is < 0 || it < 0 || ncut == 2) return;
+      const uint32_t x = p[3 - is - it];
+      // (s, t, x) counter-clockwise: t's neighbour across t-x had x -> s before the split;
+      // (s, x, t): it had s -> x
+      const bool stx = (is + 1) % 3 == it;
+      size_t seed = n;
+      for (size_t i = 0; i < n && seed == n; ++i)
+        if (stx ? prev_pos[i] == x : next_pos[i] == x) seed = i;
+      if (seed == n) return;
+      cut[ncut] = x;
+      seeds[ncut++] = seed;
+    }
+    if (ncut == 0) return;
+    for (size_t i = 0; i < n; ++i) side[i] = 0;
+    auto is_cut = [&](uint32_t y) { return y == cut[0] || (ncut == 2 && y == cut[1]); };
+    // flood each seed's arc of the fan: across the edges s-y between triangles, up to the cuts
+    for (size_t k = 0; k < ncut; ++k) {
+      side[seeds[k]] = 1;
+      for (int dir = 0; dir < 2; ++dir) {
+        size_t i = seeds[k];
+        for (size_t steps = 0; steps < n; ++steps) {
+          const uint32_t y = dir ? next_pos[i] : prev_pos[i];
+          if (is_cut(y)) break;
+          size_t j = n;
+          for (size_t q = 0; q < n && j == n; ++q)
+            if (dir ? prev_pos[q] == y : next_pos[q] == y) j = q;
+          if (j == n || side[j] == 1) break;
+          side[j] = 1;
+          i = j;
+        }
+      }
+    }
+  }
 };
 
 void encode_ref(RangeEncoder& e, BitTree<6>& model, const Context& cx, uint32_t w, uint32_t n) {
@@ -254,7 +319,9 @@ struct Coder {
   int normal_at = -1;  // row offset of the normal when its largest component is predicted, else -1
   int64_t nmax = 0;
   // `major`: the batch format version being read or written (1 has no normal prediction)
-  Coder(const Quantization& quant, size_t stride, uint32_t major) : q(quant), m(stride), scratch(stride) {
+  uint32_t major;
+  Coder(const Quantization& quant, size_t stride, uint32_t major_version)
+      : q(quant), m(stride), scratch(stride), major(major_version) {
     for (size_t k = 0; k < stride; ++k) row_max.push_back(int64_t(max_attr(k)));
     if (major >= 2 && q.normal.bits >= 1 && q.normal.bits <= kMaxPredictedNormalBits && stride >= 2 * q.uv.size() + 3) {
       normal_at = int(2 * q.uv.size());
@@ -340,6 +407,11 @@ struct Coder {
     return "";
   }
 
+  // The model of corner i of C's moved bit: by index (1.x), by predicted side and index (2.x).
+  uint16_t& moved_model(size_t i) {
+    return major >= 2 ? m.moved_side[cx.side[i]][std::min<size_t>(i, 7)] : m.moved[std::min<size_t>(i, 7)];
+  }
+
   uint32_t max_attr(size_t k) const {
     int d;
     return q.row_grid(k, &d).max_q();
@@ -420,9 +492,10 @@ struct Coder {
       else
         extra.push_back({c, w});
     }
+    if (major >= 2) cx.predict_sides(t, sd.s, P, sd.tris, [&](uint32_t w) { return w < W ? t.wedge_position[w] : sd.wedge_pos[w - W]; });
     for (size_t i = 0; i < cx.corners.size(); ++i) {
       bool moved = moved_target[i] != core::kNoMaterial;
-      e.bit(m.moved[std::min<size_t>(i, 7)], moved);
+      e.bit(moved_model(i), moved);
       if (moved) encode_ref(e, m.corner_ref, cx, moved_target[i], W + nw);
     }
     m.n_extra.encode(e, uint32_t(extra.size()));
@@ -514,8 +587,10 @@ struct Coder {
       if (const char* err = decode_row(d, &t.wedge_attributes[size_t(w) * stride], stride, &sd.update_attr[at]); *err)
         return err;
     }
+    if (major >= 2)
+      cx.predict_sides(t, sd.s, P, sd.tris, [&](uint32_t w) { return w < W ? t.wedge_position[w] : sd.wedge_pos[w - W]; });
     for (size_t i = 0; i < cx.corners.size(); ++i) {
-      if (!d.bit(m.moved[std::min<size_t>(i, 7)])) continue;
+      if (!d.bit(moved_model(i))) continue;
       if (!decode_ref(d, m.corner_ref, cx, W + nw, v)) return "moved corner wedge out of range";
       sd.corners.push_back({cx.corners[i], v});
     }

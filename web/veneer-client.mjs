@@ -220,6 +220,7 @@ class Models {
     this.updateRef = probs(64);
     this.cornerRef = probs(64);
     this.moved = probs(8);
+    this.movedSide = [probs(8), probs(8), probs(8)]; // 2.0: by predicted side (s, t, unknown)
   }
 }
 
@@ -382,6 +383,7 @@ class Topology {
     this.normalAt = h.q.normal && h.q.normal.bits <= MAX_PREDICTED_NORMAL_BITS ? 2 * h.uvSets : -1;
     this.nmax = h.q.normal ? h.q.normal.max : 0;
     this.predict = false; // set per batch from its major version
+    this.side = []; this.nextPos = []; this.prevPos = []; // fan sides (2.0)
     // split context
     this.corners = [];
     this.cands = [];
@@ -426,6 +428,54 @@ class Topology {
       const c = C[i], b = c - (c % 3);
       this.addCand(cw[b + ((c % 3) + 1) % 3]);
       this.addCand(cw[b + ((c % 3) + 2) % 3]);
+    }
+  }
+  // FORMAT.md 4.3 "Fan side" (version 2): for each corner of C, 1 when its triangle goes with t
+  // (read from the new triangles), 0 when it stays with s, 2 when the new triangles do not say.
+  predictSides(s, tp, W) {
+    const C = this.corners, n = C.length, sd = this.sd, cw = this.cornerWedge, wp = this.wedgePos;
+    const side = this.side, nextPos = this.nextPos, prevPos = this.prevPos;
+    side.length = n; nextPos.length = n; prevPos.length = n;
+    for (let i = 0; i < n; i++) {
+      const c = C[i], b = c - (c % 3);
+      side[i] = 2;
+      nextPos[i] = wp[cw[b + ((c % 3) + 1) % 3]];
+      prevPos[i] = wp[cw[b + ((c % 3) + 2) % 3]];
+    }
+    const posOf = (w) => (w < W ? wp[w] : sd.wedgePos[w - W]);
+    const cut = [], seeds = [];
+    for (let q = 0; q < sd.tris.length; q += 3) {
+      const p0 = posOf(sd.tris[q]), p1 = posOf(sd.tris[q + 1]), p2 = posOf(sd.tris[q + 2]);
+      // the corners of s and t (the last match, as the C++ decoder: bytes decide, valid or not)
+      const is = p2 === s ? 2 : p1 === s ? 1 : p0 === s ? 0 : -1;
+      const it = p2 === tp ? 2 : p1 === tp ? 1 : p0 === tp ? 0 : -1;
+      if (is < 0 || it < 0 || cut.length === 2) return;
+      const x = [p0, p1, p2][3 - is - it];
+      // (s, t, x) counter-clockwise: t's neighbour across t-x had x -> s before the split; (s, x, t): s -> x
+      const stx = (is + 1) % 3 === it;
+      let seed = n;
+      for (let i = 0; i < n && seed === n; i++) if (stx ? prevPos[i] === x : nextPos[i] === x) seed = i;
+      if (seed === n) return;
+      cut.push(x);
+      seeds.push(seed);
+    }
+    if (!cut.length) return;
+    for (let i = 0; i < n; i++) side[i] = 0;
+    const isCut = (y) => y === cut[0] || (cut.length === 2 && y === cut[1]);
+    for (const seed of seeds) {
+      side[seed] = 1;
+      for (let dir = 0; dir < 2; dir++) {
+        let i = seed;
+        for (let steps = 0; steps < n; steps++) {
+          const y = dir ? nextPos[i] : prevPos[i];
+          if (isCut(y)) break;
+          let j = n;
+          for (let q = 0; q < n && j === n; q++) if (dir ? prevPos[q] === y : nextPos[q] === y) j = q;
+          if (j === n || side[j] === 1) break;
+          side[j] = 1;
+          i = j;
+        }
+      }
     }
   }
   // a wedge reference: -1 when corrupt
@@ -572,8 +622,9 @@ class Topology {
       const err = this.decodeRow(d, m, this.wedgeAttr, w * stride, sd.updAttr, sd.updAttr.length);
       if (err) return err;
     }
+    if (this.predict) this.predictSides(s, P, W);
     for (let i = 0; i < C.length; i++) {
-      if (!d.bit(m.moved, Math.min(i, 7))) continue;
+      if (!(this.predict ? d.bit(m.movedSide[this.side[i]], Math.min(i, 7)) : d.bit(m.moved, Math.min(i, 7)))) continue;
       const w = this.ref(d, m.cornerRef, W + nw);
       if (w < 0) return 'moved corner wedge out of range';
       sd.corners.push(C[i], w);
