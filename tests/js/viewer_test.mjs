@@ -4,6 +4,7 @@
 //  - VeneerModel.hash() equals the C++ reference's (lod_hash) at the base, a middle level and
 //    the full level, refining and coarsening;
 //  - corrupt batches are refused with an Error;
+//  - every format version's golden files (tests/data/golden) decode to the C++ reference's buffers;
 //  - a screenshot at the full level matches the original GLB (GLTFLoader, lod.glb?level=full)
 //    under the same camera within a small RMS, and the base-level screenshot differs more.
 // usage: node viewer_test.mjs --veneer BIN --lod-hash BIN --out DIR MODEL...
@@ -208,6 +209,50 @@ try {
       return { splits: m.applied, px: m.errorPixels(v.camera, v.renderer.domElement.height), total: m.totalSplits }; });
     console.log(`${name}: auto (2 px): ${far.splits} splits at ${far.px.toFixed(2)} px; closer: ${near.splits} / ${near.total} splits at ${near.px.toFixed(2)} px`);
     if (!(near.splits > far.splits || near.splits === near.total)) fail(`${name}: auto mode did not refine when the camera came closer`);
+  }
+
+  // ---- every format version's golden files (tests/data/golden): the browser client reads the
+  // same bytes to the same buffers as the C++ reference, at the base, a middle level and the full
+  // level (a client must keep reading what a server stored under an older version)
+  const goldenDir = path.resolve(path.dirname(new URL(import.meta.url).pathname), '../data/golden');
+  const goldenFiles = {}; // URL path -> file
+  for (const version of ['v1.0', 'v2.0']) {
+    const dir = path.join(out, `golden-${version}`);
+    fs.mkdirSync(path.join(dir, 'batches'), { recursive: true });
+    const src = (suffix) => path.join(goldenDir, `grid-${version}.${suffix}`);
+    fs.copyFileSync(src('base'), path.join(dir, 'base'));
+    goldenFiles[`/__golden/${version}`] = src('manifest.json');
+    goldenFiles[`/__golden/${version}/base`] = src('base');
+    for (let k = 0; fs.existsSync(src(`batch${k}`)); k++) {
+      fs.copyFileSync(src(`batch${k}`), path.join(dir, 'batches', String(k)));
+      goldenFiles[`/__golden/${version}/batches/${k}`] = src(`batch${k}`);
+    }
+    const total = readJson(src('manifest.json')).full.splits, ks = [0, Math.floor(total / 2), total];
+    const ref = lodHash(lodHashTool, dir, ks);
+    if (version === 'v1.0') {
+      await page.route('**/__golden/**', (route) => {
+        const at = new URL(route.request().url()).pathname;
+        // the grid's checker texture is not among the golden files; any PNG stands in (the
+        // hashes cover the buffers, not the images)
+        const file = goldenFiles[at] ?? (/^\/__golden\/[^/]+\/textures\/0\.png$/.test(at) ? path.join(goldenDir, 'render-tiny-v1.png') : null);
+        return file ? route.fulfill({ status: 200, body: fs.readFileSync(file) }) : route.fulfill({ status: 404, body: 'no such file' });
+      });
+    }
+    const got = await page.evaluate(async ([url, ks]) => {
+      const { VeneerModel } = await import('/web/veneer-client.mjs');
+      const m = new VeneerModel(url);
+      await m.load();
+      const out = [];
+      for (const k of ks) { await m.refineTo({ splits: k }); out.push(m.hash()); }
+      m.dispose();
+      return out;
+    }, [`/__golden/${version}`, ks]);
+    ks.forEach((k, i) => {
+      const r = ref[i], g = got[i];
+      const ok = g.splits === k && r.splits === k && g.hash === r.hash && g.faces === r.faces;
+      console.log(`golden ${version}: splits ${String(k).padStart(4)}: JS ${g.hash} (${g.faces} faces) C++ ${r.hash} (${r.faces} faces)${ok ? '' : '  FAIL'}`);
+      if (!ok) fail(`golden ${version}: the browser client's buffers differ from the C++ reference at ${k} splits`);
+    });
   }
   if (errors.length) fail(`console errors: ${errors.join('; ')}`);
 } catch (e) {
