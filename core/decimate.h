@@ -97,8 +97,8 @@ struct DecimateOptions {
   // off. Ignored in paper mode.
   double small_part_fraction = 0.10;
   // Keep the collapse log (DecimateResult::collapses .. final_mesh), which progressive_from()
-  // needs; build_progressive() sets it. Without it decimate() holds no undo log: about 120
-  // bytes less per input vertex at its peak.
+  // needs; build_progressive() sets it. Without it decimate() holds no undo log: about a third
+  // less peak heap (473 -> 315 bytes per input vertex on the bench's 293K-face input).
   bool keep_log = false;
   // Called now and then with the fraction done (0..1); return false to cancel.
   std::function<bool(double)> progress;
@@ -144,15 +144,15 @@ struct DecimateResult {
   size_t faces_in = 0, faces_out = 0, target = 0;
   StopReason stop = StopReason::kNoLegalCollapse;
   int stage_reached = 0;        // highest relaxation stage used
-  size_t collapse_count = 0;
+  size_t collapse_count = 0;   // collapses taken (with or without the log)
   double max_error = 0, mean_error = 0;  // over collapses, relative to the bounding-box diagonal
   size_t seam_edges_in = 0, seam_edges_out = 0;
 
-  // With options.keep_log (else empty): the collapse log, in order, against the input mesh's numbering; `final_mesh` is the input
-  // mesh after all collapses, uncompacted (dead triangles have corners 0xffffffff). Where parts
-  // overlapped at non-manifold edges they were separated first
-  // (separate_parts_at_nonmanifold_edges): then positions and wedges past the input's counts
-  // exist, and some corners name those copies.
+  // With options.keep_log (else empty): the collapse log, in order, against the input mesh's
+  // numbering; `final_mesh` is the input mesh after all collapses, uncompacted (dead triangles
+  // have corners 0xffffffff). Where parts overlapped at non-manifold edges they were separated
+  // first (separate_parts_at_nonmanifold_edges): then positions and wedges past the input's
+  // counts exist, and some corners name those copies.
   std::vector<Collapse> collapses;
   std::vector<CornerChange> corner_changes;
   std::vector<WedgeChange> wedge_changes;

@@ -7,8 +7,10 @@
 //        other two corners of every triangle of C (each once, in that order).
 // A wedge reference is an index into L (6-bit adaptive symbol) with an escape to a raw id, so
 // the usual references (the wedge at s, at vl, at vr, a new wedge) cost a few bits; moved
-// corners are one adaptive bit per corner of C. Positions are quantized deltas (s's move, then
-// t relative to s), attributes residuals against a reference wedge named the same way.
+// corners are one adaptive bit per corner of C (in 2.0 modelled by the side of the split the
+// corner's triangle falls on, read from the new triangles). Positions are quantized deltas (s's
+// move, then t relative to s), attributes residuals against a reference wedge named the same way
+// (in 2.0 the largest normal component against what unit length leaves).
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -318,7 +320,8 @@ struct Coder {
   std::vector<int64_t> row_max;          // the grid maximum of each row component
   int normal_at = -1;  // row offset of the normal when its largest component is predicted, else -1
   int64_t nmax = 0;
-  // `major`: the batch format version being read or written (1 has no normal prediction)
+  // `major`: the batch format version being read or written (1 predicts neither a normal
+  // component nor the fan side)
   uint32_t major;
   Coder(const Quantization& quant, size_t stride, uint32_t major_version)
       : q(quant), m(stride), scratch(stride), major(major_version) {
@@ -492,7 +495,7 @@ struct Coder {
       else
         extra.push_back({c, w});
     }
-    if (major >= 2) cx.predict_sides(t, sd.s, P, sd.tris, [&](uint32_t w) { return w < W ? t.wedge_position[w] : sd.wedge_pos[w - W]; });
+    predict_sides(t, sd, P, W);
     for (size_t i = 0; i < cx.corners.size(); ++i) {
       bool moved = moved_target[i] != core::kNoMaterial;
       e.bit(moved_model(i), moved);
@@ -509,6 +512,12 @@ struct Coder {
 
   static const int32_t* attr_of(const Topology& t, const SplitData& sd, uint32_t w, uint32_t W) {
     return w < W ? &t.wedge_attributes[size_t(w) * t.attribute_stride] : &sd.wedge_attr[size_t(w - W) * t.attribute_stride];
+  }
+  // Version 2: the fan sides of C from the split's new triangles (their wedges' positions, new
+  // wedges' as coded).
+  void predict_sides(const Topology& t, const SplitData& sd, uint32_t P, uint32_t W) {
+    if (major < 2) return;
+    cx.predict_sides(t, sd.s, P, sd.tris, [&](uint32_t w) { return w < W ? t.wedge_position[w] : sd.wedge_pos[w - W]; });
   }
 
   // Returns an empty string on success, else what is wrong.
@@ -587,8 +596,7 @@ struct Coder {
       if (const char* err = decode_row(d, &t.wedge_attributes[size_t(w) * stride], stride, &sd.update_attr[at]); *err)
         return err;
     }
-    if (major >= 2)
-      cx.predict_sides(t, sd.s, P, sd.tris, [&](uint32_t w) { return w < W ? t.wedge_position[w] : sd.wedge_pos[w - W]; });
+    predict_sides(t, sd, P, W);
     for (size_t i = 0; i < cx.corners.size(); ++i) {
       if (!d.bit(moved_model(i))) continue;
       if (!decode_ref(d, m.corner_ref, cx, W + nw, v)) return "moved corner wedge out of range";
