@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <cstdlib>
+#include <utility>
 
 #include "cli/cli_util.h"
 #include "cli/commands.h"
@@ -205,7 +206,7 @@ int run_simplify(int argc, char** argv) {
     return true;
   };
   auto t0 = std::chrono::steady_clock::now();
-  auto r = core::decimate(*in, o);
+  auto r = core::decimate(std::move(*in), o);  // the input is not needed after this
   double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   bar.done();
   if (!r.is_ok()) {

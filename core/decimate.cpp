@@ -207,7 +207,7 @@ void make_room(std::vector<T>& v, size_t n) {
 
 class Decimator {
  public:
-  Decimator(const Asset& in, const DecimateOptions& o) : opt_(o), mesh_(in.mesh) {
+  Decimator(Mesh mesh, const DecimateOptions& o) : opt_(o), mesh_(std::move(mesh)) {
     separate_parts_at_nonmanifold_edges(mesh_);
   }
 
@@ -1406,8 +1406,10 @@ Mesh undo_collapses(const DecimateResult& r, size_t count) {
   return m;
 }
 
-Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& options) {
-  const Mesh& m = input.mesh;
+namespace {
+
+// The input checks both overloads make.
+Status check_input(const Mesh& m) {
   if (m.triangle_material.size() != m.triangles.size() || m.triangle_part.size() != m.triangles.size())
     return invalid_input("per-triangle arrays do not match the triangle count");
   for (const auto& set : m.uv)
@@ -1425,18 +1427,37 @@ Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& optio
     if (m.wedge_position[t[0]] == m.wedge_position[t[1]] || m.wedge_position[t[1]] == m.wedge_position[t[2]] ||
         m.wedge_position[t[0]] == m.wedge_position[t[2]])
       return invalid_input("a triangle is degenerate (weld the mesh first)");
+  return Status::ok();
+}
+
+// The run on `mesh` (the input's, copied or moved in); `rest` is the input without its mesh.
+Result<DecimateResult> run_decimator(Mesh mesh, Asset rest, const DecimateOptions& options) {
   DecimateResult r;
   {
-    Decimator d(input, options);  // its working state goes before the output is built
+    Decimator d(std::move(mesh), options);  // its working state goes before the output is built
     Status st = d.run(&r);
     if (!st.is_ok()) return st;
   }
-  r.asset = without_mesh(input);
+  r.asset = std::move(rest);
   r.asset.mesh = compact(r.final_mesh);
   if (!options.keep_log) r.final_mesh = Mesh{};  // part of the log
   for (const MeshEdge& e : mesh_edges(r.asset.mesh))
     if (e.kind == EdgeKind::kSeam) ++r.seam_edges_out;
   return r;
+}
+
+}  // namespace
+
+Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& options) {
+  if (Status st = check_input(input.mesh); !st.is_ok()) return st;
+  return run_decimator(input.mesh, without_mesh(input), options);
+}
+
+Result<DecimateResult> decimate(Asset&& input, const DecimateOptions& options) {
+  if (Status st = check_input(input.mesh); !st.is_ok()) return st;
+  Mesh mesh = std::move(input.mesh);
+  input.mesh = Mesh{};
+  return run_decimator(std::move(mesh), std::move(input), options);
 }
 
 }  // namespace veneer::core

@@ -166,6 +166,13 @@ struct DecimateResult {
 // Errors: kInvalidInput for inconsistent arrays; kCancelled when progress returns false.
 Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& options);
 
+// The same, decimating the input's own mesh instead of a copy of it: the peak memory is lower by
+// that copy (about 85 bytes per input vertex, a fifth of the whole), for callers that are done
+// with the input (`veneer simplify` to one file). An input the checks refuse (kInvalidInput) is
+// left as it was; once the run starts, `input` is left without its mesh, also when progress
+// cancels it (kCancelled).
+Result<DecimateResult> decimate(Asset&& input, const DecimateOptions& options);
+
 // Undoes one collapse of `result` on `mesh`, which must be the mesh right after it (the final
 // mesh with every later collapse already undone).
 void undo_collapse(Mesh& mesh, const DecimateResult& result, const Collapse& collapse);

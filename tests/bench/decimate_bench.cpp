@@ -15,11 +15,13 @@
 //   --runs N         runs per case (default: best of 3 below 500K triangles, 1 above)
 //
 // What is measured, per input and target = round(ratio * faces in):
-//   veneer    core::decimate(asset, {target}) in default mode, the whole call (its copy of the
-//             mesh, adjacency, quadrics, queue, the compacted result; no collapse log, which only
-//             build_progressive asks for: DecimateOptions::keep_log). The input's
-//             image bytes are dropped before the bench (decimate copies the Asset into its
-//             result, images included, which would swamp the per-vertex figure).
+//   veneer    core::decimate(std::move(asset), {target}) in default mode, the whole call
+//             (adjacency, quadrics, queue, the compacted result; the input's own mesh is the
+//             working mesh, as when `veneer simplify` hands its input over; no collapse log,
+//             which only build_progressive asks for: DecimateOptions::keep_log), and once more
+//             through decimate(const Asset&), which copies the mesh first, for its memory. The
+//             input's image bytes are dropped before the bench (the result carries them, which
+//             would swamp the per-vertex figure).
 //   meshopt   meshopt_simplify (0.18) on the wedge vertex buffer: one float3 per wedge (its
 //             position) and the wedge index buffer, i.e. meshopt's "welded index buffer", so
 //             it sees seams as coincident vertices; target_error 1.0 (no error bound), options 0.
@@ -265,6 +267,7 @@ struct Measure {
   double seconds = 0;        // best of the runs
   double build_seconds = 0;  // OpenMesh mesh build (best of the runs), not in `seconds`
   size_t peak_bytes = 0;     // largest over the runs
+  size_t copy_peak_bytes = 0;  // Veneer: the peak of one call that copies its input instead
   std::string note;          // Veneer: stage and stop reason
 };
 
@@ -280,9 +283,10 @@ Measure run_veneer(const core::Asset& asset, size_t target, int runs) {
   for (int i = 0; i < runs; ++i) {
     core::DecimateOptions opt;
     opt.target_faces = target;
+    core::Asset own = asset;  // the caller's own asset, handed over as `veneer simplify` does
     size_t start = memtrack::reset();
     auto t0 = Clock::now();
-    auto res = core::decimate(asset, opt);
+    auto res = core::decimate(std::move(own), opt);
     double s = seconds_since(t0);
     size_t peak = memtrack::peak_since(start);
     if (!res.is_ok()) {
@@ -294,6 +298,13 @@ Measure run_veneer(const core::Asset& asset, size_t target, int runs) {
     std::snprintf(buf, sizeof buf, "stage %d, %s", res->stage_reached, core::stop_reason_name(res->stop));
     r.note = buf;
     keep_best(&r, s, 0, peak, i == 0);
+  }
+  {  // and once through the overload that copies the input (memory only)
+    core::DecimateOptions opt;
+    opt.target_faces = target;
+    size_t start = memtrack::reset();
+    auto res = core::decimate(asset, opt);
+    r.copy_peak_bytes = memtrack::peak_since(start);
   }
   r.ok = true;
   return r;
@@ -449,6 +460,7 @@ std::string line_part(const char* tool, const Measure& m, const Case& c) {
   if (!m.ok) return fmt(" | %s failed: %s", tool, m.error.c_str());
   std::string s = fmt(" | %s %zu in %s s (%s tri/s, %s B/vert", tool, m.faces_out, secs(m.seconds).c_str(),
                       rate(double(c.faces_in), m.seconds).c_str(), per_vertex(m.peak_bytes, c.positions).c_str());
+  if (m.copy_peak_bytes) s += fmt(", %s B/vert copying the input", per_vertex(m.copy_peak_bytes, c.positions).c_str());
   if (m.build_seconds > 0) s += fmt(", +%s s build", secs(m.build_seconds).c_str());
   if (!m.note.empty()) s += ", " + m.note;
   return s + ")";
@@ -504,12 +516,13 @@ bool contains(const std::vector<std::string>& v, const std::string& s) {
   return std::find(v.begin(), v.end(), s) != v.end();
 }
 
-std::string md_cell(const Measure& m, const Case& c, bool with_build) {
-  if (!m.ran) return with_build ? "- | - | - | - | -" : "- | - | - | -";
-  if (!m.ok) return with_build ? "failed | | | |" : "failed | | |";
+// with_extra: OpenMesh's build seconds, or Veneer's copying call's B/vert
+std::string md_cell(const Measure& m, const Case& c, bool with_extra) {
+  if (!m.ran) return with_extra ? "- | - | - | - | -" : "- | - | - | -";
+  if (!m.ok) return with_extra ? "failed | | | |" : "failed | | |";
   std::string s = fmt("%zu | %s | %s | %s", m.faces_out, secs(m.seconds).c_str(), rate(double(c.faces_in), m.seconds).c_str(),
                       per_vertex(m.peak_bytes, c.positions).c_str());
-  if (with_build) s += " | " + secs(m.build_seconds);
+  if (with_extra) s += " | " + (m.copy_peak_bytes ? per_vertex(m.copy_peak_bytes, c.positions) : secs(m.build_seconds));
   return s;
 }
 
@@ -681,8 +694,11 @@ int main(int argc, char** argv) {
      << read_loadavg() << " at the end (the machine is shared; a load above 1 means the timings are noisy)\n"
      << "- Build: " << build << "\n\n"
      << "Per input and target = round(ratio x faces in):\n\n"
-     << "- **Veneer**: `core::decimate(asset, {target})`, default mode (texture-preserving, relaxation stages), the "
-        "whole call, without the collapse log (`keep_log`, which only the progressive builder asks for). Image bytes are dropped from the input first (the call copies the Asset into its result).\n"
+     << "- **Veneer**: `core::decimate(std::move(asset), {target})`, default mode (texture-preserving, relaxation "
+        "stages), the whole call, without the collapse log (`keep_log`, which only the progressive builder asks for). "
+        "The input is moved in, as `veneer simplify` hands it over: the call decimates the input's own mesh. "
+        "*B/vert (copy)* is one more call through `decimate(const Asset&, ...)`, which copies the mesh first (memory "
+        "only). Image bytes are dropped from the input first (the result carries the input's images).\n"
      << "- **meshopt**: `meshopt_simplify` (0.18) on the wedge vertex buffer (a position per wedge) with the wedge "
         "index buffer (meshopt's welded index buffer: seams are coincident vertices), target_error 1.0, options 0. "
         "Positions only, no attribute error.\n"
@@ -697,13 +713,13 @@ int main(int argc, char** argv) {
         "wedge pair, all attributes interpolated, seams kept) of WickerChair / sofa_03. The x16 ratio 0.2114 is "
         "the paper's bed (341,804 -> 72,253). Flat subdivision: most new vertices are coplanar with their ring.\n"
      << "- **v/m** = Veneer s / meshopt s; **o/v** = OpenMesh s / Veneer s.\n\n"
-     << "| input | faces in | positions | ratio | target | Veneer out | Veneer s | Veneer tri/s | Veneer B/vert "
+     << "| input | faces in | positions | ratio | target | Veneer out | Veneer s | Veneer tri/s | Veneer B/vert | Veneer B/vert (copy) "
         "| meshopt out | meshopt s | meshopt tri/s | meshopt B/vert | OpenMesh out | OpenMesh s | OpenMesh tri/s "
         "| OpenMesh B/vert | OpenMesh build s | v/m | o/v | Veneer stop |\n"
-     << "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n";
+     << "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n";
   for (const Case& c : cases) {
     md << "| " << c.input << " | " << c.faces_in << " | " << c.positions << " | " << fmt("%g", c.ratio) << " | "
-       << c.target << " | " << md_cell(c.veneer, c, false) << " | " << md_cell(c.meshopt, c, false) << " | "
+       << c.target << " | " << md_cell(c.veneer, c, true) << " | " << md_cell(c.meshopt, c, false) << " | "
        << md_cell(c.openmesh, c, true) << " | " << ratio_text(c, false) << " | "
        << (c.veneer.ok ? c.veneer.note : c.veneer.error) << " |\n";
   }

@@ -331,6 +331,41 @@ TEST(Decimate, WithoutTheLogTheResultIsTheSameAndHoldsNoUndoRecord) {
   EXPECT_EQ(pm.base.mesh.triangles, lean->asset.mesh.triangles);
 }
 
+// decimate(Asset&&) works on the input's own mesh: the same result as the copying call, the input
+// left without its mesh but with its materials in the result; an input the checks refuse is
+// left as it was.
+TEST(Decimate, AMovedInInputGivesTheSameResultAsACopiedOne) {
+  Asset a = seamed_grid(12, true);
+  core::weld(a.mesh, 0);
+  a.materials = nlohmann::json::array({{{"name", "fabric"}}});
+  a.images.push_back({"weave", "image/png", "weave.png", {1, 2, 3}});
+  DecimateOptions o;
+  o.target_faces = a.mesh.triangle_count() / 4;
+  auto copied = core::decimate(a, o);
+  Asset own = a;
+  auto moved = core::decimate(std::move(own), o);
+  ASSERT_TRUE(copied.is_ok() && moved.is_ok());
+  EXPECT_EQ(moved->asset.mesh.triangles, copied->asset.mesh.triangles);
+  EXPECT_EQ(moved->asset.mesh.positions, copied->asset.mesh.positions);
+  EXPECT_EQ(moved->asset.mesh.uv, copied->asset.mesh.uv);
+  EXPECT_EQ(moved->asset.mesh.wedge_position, copied->asset.mesh.wedge_position);
+  EXPECT_EQ(moved->faces_out, copied->faces_out);
+  EXPECT_EQ(moved->max_error, copied->max_error);
+  EXPECT_EQ(moved->seam_edges_out, copied->seam_edges_out);
+  EXPECT_EQ(moved->asset.materials, a.materials);
+  ASSERT_EQ(moved->asset.images.size(), a.images.size());
+  EXPECT_EQ(moved->asset.images.back().bytes, a.images.back().bytes);
+  EXPECT_EQ(own.mesh.triangle_count(), 0u);  // NOLINT(bugprone-use-after-move): the contract says so
+
+  Asset bad = a;
+  bad.mesh.triangles[3][1] = uint32_t(bad.mesh.wedge_count());  // out of range
+  const auto before = bad.mesh.triangles;
+  auto refused = core::decimate(std::move(bad), o);
+  ASSERT_FALSE(refused.is_ok());
+  EXPECT_EQ(refused.status().code(), StatusCode::kInvalidInput);
+  EXPECT_EQ(bad.mesh.triangles, before);  // NOLINT(bugprone-use-after-move)
+}
+
 TEST(Decimate, UndoLogRestoresTheInputExactly) {
   for (Asset a : {test::make_grid(6), seamed_grid(10, true), seamed_grid(10, false)}) {
     core::weld(a.mesh, 0);
