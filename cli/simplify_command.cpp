@@ -141,8 +141,8 @@ int run_simplify(int argc, char** argv) {
                  "  --texture-weight W  default mode: weight of the texture-slide term in the ranking\n"
                  "                  (default 0.3; 0 ranks by geometry alone)\n"
                  "  --normal-weight W   default mode: weight of the normal-turn term (default 0.003)\n"
-                 "  --small-part F  default mode: parts under this fraction of the surface area may\n"
-                 "                  re-shape their seams early (default 0.1; 0 never)\n"
+                 "  --late-reshape  default mode: re-shape seams (stage 4) only when no other collapse\n"
+                 "                  is left, instead of in the shared queue at its price\n"
                  "  --draco         write KHR_draco_mesh_compression\n"
                  "  --texture IMG   base colour image for an OBJ without MTL\n"
                  "  --levels L,...  one GLB per level from a single decimation run (percentages or face counts)\n"
@@ -151,7 +151,7 @@ int run_simplify(int argc, char** argv) {
     return args.has("help") ? 0 : 2;
   }
   for (const auto& u : args.unknown({"paper", "help", "json", "draco", "faces", "ratio", "lambda", "alpha", "epsilon",
-                                     "weight", "max-normal-angle", "texture-weight", "normal-weight", "small-part", "texture", "levels", "eval"})) {
+                                     "weight", "max-normal-angle", "texture-weight", "normal-weight", "late-reshape", "texture", "levels", "eval"})) {
     std::fprintf(stderr, "veneer simplify: unknown option --%s\n", u.c_str());
     return 2;
   }
@@ -160,15 +160,10 @@ int run_simplify(int argc, char** argv) {
        epsilon = args.number("epsilon", o.epsilon), angle = args.number("max-normal-angle", o.max_normal_angle_deg),
        faces = args.number("faces", -1), ratio = args.number("ratio", -1),
        texture_weight = args.number("texture-weight", o.texture_weight),
-       normal_weight = args.number("normal-weight", o.normal_weight),
-       small_part = args.number("small-part", o.small_part_fraction);
-  if (!lambda || !alpha || !epsilon || !angle || !faces || !ratio || !texture_weight || !normal_weight || !small_part) return 2;
+       normal_weight = args.number("normal-weight", o.normal_weight);
+  if (!lambda || !alpha || !epsilon || !angle || !faces || !ratio || !texture_weight || !normal_weight) return 2;
   if (!(*texture_weight >= 0) || !(*normal_weight >= 0)) {
     std::fprintf(stderr, "veneer simplify: --texture-weight and --normal-weight must be >= 0\n");
-    return 2;
-  }
-  if (!(*small_part >= 0 && *small_part <= 1)) {
-    std::fprintf(stderr, "veneer simplify: --small-part must be in [0,1]\n");
     return 2;
   }
   if (*lambda < 0 || *lambda > 1 || *alpha <= 0 || *epsilon < 0 || (args.has("ratio") && (*ratio <= 0 || *ratio > 1))) {
@@ -187,7 +182,7 @@ int run_simplify(int argc, char** argv) {
   o.max_normal_angle_deg = *angle;
   o.texture_weight = *texture_weight;
   o.normal_weight = *normal_weight;
-  o.small_part_fraction = *small_part;
+  o.early_reshape = !args.has("late-reshape");
   o.weight = weight == "area" ? core::DecimateOptions::Weight::kArea : core::DecimateOptions::Weight::kUniform;
 
   core::ImportOptions io;

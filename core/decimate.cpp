@@ -114,13 +114,16 @@ struct Stage {
   bool onto_seam;    // kOntoSeam allowed
   bool free;         // kFree allowed
   double normal_angle_deg;  // largest face-normal turn
-  bool small_parts_only = false;  // kFree only where the removed vertex lies in small parts
+  bool last_resort = false;  // kFree priced above every shape-keeping distance
 };
 
-// The shared queue's price of a stage 4 collapse on a small part, per average vertex's share of
-// the surface (decimate.h): cheap enough to come before the large surfaces' costlier
-// collapses, dear enough to come after their cheap ones.
-constexpr double kSmallPartFreeCost = 1e-3;
+// The shared queue's price of a stage 4 collapse, per average vertex's share of the surface
+// (decimate.h): cheap enough to come before costlier collapses of the other rules, dear enough
+// to come after their cheap ones.
+constexpr double kReshapeCost = 1e-3;
+
+// The weight of an open border's constraint planes, per squared edge length (decimate.h).
+constexpr double kBorderWeight = 10;
 
 struct Candidate {
   double cost = kInf;
@@ -255,11 +258,12 @@ class Decimator {
   int seam_neighbours(uint32_t v, uint32_t* out, int max) const;
   void face_plane(uint32_t t, V3* n, double* d, double* area) const;
   Quadric current_quadric(uint32_t v) const;
-  // what a kFree collapse adds to its distance: last in the queue (1.0, above any distance that
-  // keeps the shape), or on a small part in the shared queue its share of the surface
+  // what a kFree collapse adds to its distance: in the shared queue kReshapeCost times the
+  // removed vertex's share of the surface (in units of an average vertex's); in the last-resort
+  // queue 1.0, above any distance that keeps the shape
   double free_cost(Rule rule, uint32_t u, const Stage& st) const {
     if (rule != kFree) return 0;
-    return st.small_parts_only ? kSmallPartFreeCost * std::max(quadric_[u].w, 1e-30) / mean_weight_ : 1.0;
+    return st.last_resort ? 1.0 : kReshapeCost * std::max(quadric_[u].w, 1e-30) / mean_weight_;
   }
 
   void classify_vertices(DecimateResult* out);
@@ -312,7 +316,6 @@ class Decimator {
   double pushed_max_shape_ = 0;  // largest E_shape push_all queued
   double cos_max_angle_ = 0;
   double cos_free_angle_ = -1;     // kFree collapses may turn face normals this far in any stage
-  std::vector<uint8_t> small_;     // per position: every face in a part under small_part_fraction
   size_t faces_ = 0;
   size_t collapse_count_ = 0;
   double error_sum_ = 0, error_max_ = 0;  // over the collapses taken
@@ -409,6 +412,23 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
     // weighted like E_shape's total: moving the border of large faces costs more pixels
     if (!opt_.paper) chord *= std::max(quadric_[u].w, 1e-30) / mean_weight_;
   }
+  if (rule == kFree && kind_[u] == kSeam && !opt_.paper) {
+    // the seam or border lines through u now end at v instead: how far u lies from the nearest of
+    // them (on a flat sheet the planes alone would let its border erode for nothing)
+    uint32_t nb[16];
+    const int n = std::min(seam_neighbours(u, nb, 16), 16);
+    const V3 pu = v3(mesh_.positions[u]), pv = v3(mesh_.positions[v]);
+    double best = kInf;
+    for (int i = 0; i < n; ++i) {
+      if (nb[i] == v) continue;
+      const V3 vx = v3(mesh_.positions[nb[i]]) - pv, vu = pu - pv;
+      const double lx = dot(vx, vx), s = lx > 0 ? std::clamp(dot(vu, vx) / lx, 0.0, 1.0) : 0.0;
+      const V3 off = vu - vx * s;
+      best = std::min(best, dot(off, off));
+    }
+    if (best == kInf) best = dot(pu - pv, pu - pv);  // u's only seam edge goes to v: it vanishes
+    chord = best * inv_diag2_ * std::max(quadric_[u].w, 1e-30) / mean_weight_;
+  }
   Quadric q = quadric_[u];
   q += quadric_[v];
   if (opt_.paper) {
@@ -466,10 +486,6 @@ Candidate Decimator::evaluate(uint32_t a, uint32_t b, const Stage& st) const {
   auto gate = [&](Rule r) { return (r == kOntoSeam && !st.onto_seam) || (r == kFree && !st.free) ? kForbidden : r; };
   ab = gate(ab);
   ba = gate(ba);
-  if (st.small_parts_only) {  // the shared queue re-shapes seams on small parts only
-    if (ab == kFree && !small_[a]) ab = kForbidden;
-    if (ba == kFree && !small_[b]) ba = kForbidden;
-  }
   Candidate best;
   if (ab == kGeneral) return evaluate_direction(a, b, ab, st);  // symmetric
   if (ab != kForbidden) best = evaluate_direction(a, b, ab, st);
@@ -1179,23 +1195,6 @@ Status Decimator::run(DecimateResult* out) {
 
   classify_vertices(out);
 
-  // the small-part rule (decimate.h) needs each part's surface area: face areas, not the
-  // weights, so the uniform weight option does not change which parts count as small. Part ids
-  // are whatever the caller gave, so they are indexed through the sorted list of those in use.
-  const bool small_rule = !opt_.paper && opt_.small_part_fraction > 0;
-  std::vector<uint32_t> part_of;  // per triangle, its part's index in part_area
-  std::vector<double> part_area;
-  double total_area = 0;
-  if (small_rule) {
-    std::vector<uint32_t> ids(mesh_.triangle_part.begin(), mesh_.triangle_part.end());
-    std::sort(ids.begin(), ids.end());
-    ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
-    part_of.resize(nt);
-    for (uint32_t t = 0; t < nt; ++t)
-      part_of[t] = uint32_t(std::lower_bound(ids.begin(), ids.end(), mesh_.triangle_part[t]) - ids.begin());
-    part_area.assign(ids.size(), 0.0);
-  }
-
   quadric_.assign(np, Quadric{});
   for (uint32_t t = 0; t < nt; ++t) {
     V3 n;
@@ -1204,26 +1203,40 @@ Status Decimator::run(DecimateResult* out) {
     Quadric q;
     q.add_plane(n, d, opt_.weight == DecimateOptions::Weight::kArea ? area : 1.0);
     for (uint32_t p : tpos_[t]) quadric_[p] += q;
-    if (small_rule) {
-      part_area[part_of[t]] += area;
-      total_area += area;
-    }
   }
 
+  if (!opt_.paper) {
+    // open borders (decimate.h): through each border edge, the plane perpendicular to its face,
+    // weighted by the edge's squared length; the area weight w stays the faces' own
+    for (uint32_t t = 0; t < nt; ++t) {
+      const Corners& c = tpos_[t];
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t a = c[k], b = c[(k + 1) % 3];
+        if (kind_[a] == kInterior || kind_[b] == kInterior) continue;
+        uint32_t f[3];
+        int n;
+        edge_faces(a, b, f, &n);
+        if (n != 1) continue;
+        V3 fn;
+        double fd, farea;
+        face_plane(t, &fn, &fd, &farea);
+        const V3 pa = v3(mesh_.positions[a]), e = v3(mesh_.positions[b]) - pa;
+        V3 m = cross(fn, e);
+        const double lm = length(m);
+        if (!(lm > 0)) continue;
+        m = m * (1.0 / lm);
+        Quadric q;
+        q.add_plane(m, -dot(m, pa), kBorderWeight * dot(e, e));
+        q.w = 0;
+        quadric_[a] += q;
+        quadric_[b] += q;
+      }
+    }
+  }
   {
     double sum = 0;
     for (const Quadric& q : quadric_) sum += q.w;
     mean_weight_ = np && sum > 0 ? sum / double(np) : 1.0;
-  }
-  // small parts: under small_part_fraction of the surface area
-  bool any_small = false;
-  if (small_rule) {
-    small_.assign(np, 1);
-    for (uint32_t t = 0; t < nt; ++t)
-      if (!(part_area[part_of[t]] < opt_.small_part_fraction * total_area))
-        for (uint32_t p : tpos_[t]) small_[p] = 0;
-    for (uint8_t x : small_) any_small |= x != 0;
-    std::vector<uint32_t>().swap(part_of);  // before the queue is allocated: not part of the peak
   }
   cos_free_angle_ = std::cos(std::max(opt_.max_normal_angle_deg, 135.0) * M_PI / 180.0);
   std::vector<Stage> stages;
@@ -1231,11 +1244,11 @@ Status Decimator::run(DecimateResult* out) {
     stages.push_back({opt_.alpha, opt_.epsilon, false, false, opt_.max_normal_angle_deg});
   } else {
     const double a = opt_.max_normal_angle_deg;
-    // relaxations 1-3 share one queue ranked by distance; each collapse records the least
-    // relaxed stage that allows it (relaxation_of); the last resort (stage 4) comes after,
-    // except on small parts
-    stages.push_back({kInf, std::max(opt_.epsilon, 1.0), true, any_small, a, any_small});
-    stages.push_back({kInf, 2.0, true, true, std::max(a, 135.0)});
+    // relaxations 1-4 share one queue ranked by distance; each collapse records the least
+    // relaxed stage that allows it (relaxation_of); the last resort (stage 4 at a price above
+    // every shape-keeping distance) comes after
+    stages.push_back({kInf, std::max(opt_.epsilon, 1.0), true, opt_.early_reshape, a});
+    stages.push_back({kInf, 2.0, true, true, std::max(a, 135.0), true});
   }
 
   // the undo log: a collapse removes two triangles (one on a border); the arrays beside it are

@@ -53,18 +53,27 @@
 // Flat regions, which cost nothing geometrically, then keep the triangles their texture and
 // their soft normals need (0.3 and 0.003 measured best over the furniture set, by the geometric
 // mean of veneer eval's RMS; docs/bench/peers.md).
-// Stages 0-3 share one queue ranked by distance, so a relaxed collapse is taken exactly when it
-// is the cheapest change left; stage 4 only starts when that queue is empty, except on small
-// parts: a vertex all of whose faces lie in parts under small_part_fraction of the model's
-// surface area (feet, handles, hardware) may take stage 4 collapses in the shared queue, at its
-// distance plus 0.001 times its share of the surface (in units of an average vertex's).
-// Seam-dense small parts otherwise keep their triangles while the large surfaces lose theirs
-// (GlamVelvetSofa at 10%: its feet kept 197 of the 419 faces; now 9.34 -> 5.96 unlit RMS).
-// Allowed on every part, early seam re-shaping smeared painted_wooden_cabinet's door textures
-// at 10% (22 -> 42 RMS), so it is limited to small parts. (Exhausting each
-// stage before the next, the literal reading of "relax in steps", spends large collapses of an
-// early stage before small ones of a later stage: on WickerChair at 20% it folded tubes into
-// fins, and it cost 30-70% more RMS on GlamVelvetSofa, sofa_03 and WickerChair.)
+// Stages 0-4 share one queue ranked by distance, so a relaxed collapse is taken exactly when it
+// is the cheapest change left. A stage 4 collapse (seam re-shaping) is priced at its distance
+// plus 0.001 times the removed vertex's share of the surface (in units of an average vertex's):
+// cheap enough to come before costlier collapses of the other rules, dear enough to come after
+// their cheap ones. When that queue is empty, a last queue takes the remaining stage 4
+// collapses at a price above any shape-keeping distance. Where stage 4 waited for the shared
+// queue to run out, seam-dense parts (a toy car's body, a chair's feet and hardware) kept their
+// triangles while flat sheets beside them lost theirs at any cost: ToyCar's ground cloth went
+// from 17,605 triangles to 31 at 10% (23.4 unlit RMS; now 3.4), and WickerChair at 20% is
+// 13.1 -> 10.1 (peers.md). `early_reshape = false` keeps stage 4 for when nothing else is left.
+// A removed vertex on a seam or border is also priced by how far it lies from the seam lines
+// that now end at the kept vertex, like a stage 2 collapse's chord.
+// Open borders carry constraint planes (Garland and Heckbert's): through each border edge, the
+// plane perpendicular to its face, weighted by 10 times the edge's squared length, added to the
+// quadrics of both ends. A border retracting along itself then costs how far it moves from where
+// the border was, also after many collapses; the face planes alone say nothing on a flat or
+// gently curved sheet (a rug, a tablecloth, a curtain).
+// (Exhausting each stage before the next, the literal reading of "relax in steps", spends large
+// collapses of an early stage before small ones of a later stage: on WickerChair at 20% it
+// folded tubes into fins, and it cost 30-70% more RMS on GlamVelvetSofa, sofa_03 and
+// WickerChair.)
 // Each collapse records its stage (Collapse::stage) and the result reports the highest.
 // Collapsing onto a non-manifold vertex, which does not move, is allowed from stage 3 (interior)
 // or along a seam.
@@ -92,10 +101,9 @@ struct DecimateOptions {
   // above); 0 and 0 rank by geometry alone. Ignored in paper mode.
   double texture_weight = 0.3;
   double normal_weight = 0.003;
-  // Default mode: parts under this fraction of the surface area may re-shape their seams
-  // (stage 4) before the rest of the model runs out of other collapses (see above); 0 turns it
-  // off. Ignored in paper mode.
-  double small_part_fraction = 0.10;
+  // Default mode: seam re-shaping (stage 4) competes in the shared queue (see above); false
+  // keeps it for when no other collapse is left. Ignored in paper mode.
+  bool early_reshape = true;
   // Keep the collapse log (DecimateResult::collapses .. final_mesh), which progressive_from()
   // needs; build_progressive() sets it. Without it decimate() holds no undo log: about a third
   // less peak heap (473 -> 315 bytes per input vertex on the bench's 293K-face input).

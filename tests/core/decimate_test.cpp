@@ -405,53 +405,97 @@ TEST(Decimate, TinyPartsAreNotDeleted) {
   EXPECT_GT(r.asset.mesh.triangle_count(), 4u);
 }
 
-// Small seam-dense parts (feet, handles) beside a large surface: in default mode they give up
-// faces by re-shaping their seams while the large surface still has cheap collapses, instead of
-// keeping them until the surface runs out; with small_part_fraction 0 they keep them.
-TEST(Decimate, SmallSeamDensePartsGiveUpFacesBeforeTheLargeSurfaceDoes) {
-  Asset a = test::make_bumpy_grid(16);
-  // the small part: an 8 x 8 grid, 5% of the surface's size, every 2 x 2 block of cells its own
-  // UV island; once its seams are straightened only seam re-shaping (stage 4) can shrink it
-  const core::Asset small = test::make_grid(8);
-  core::Mesh& m = a.mesh;
-  const uint32_t p0 = uint32_t(m.positions.size());
-  for (auto p : small.mesh.positions) m.positions.push_back({p[0] * 0.05f + 0.3f, p[1] * 0.05f - 0.2f, p[2]});
-  std::map<std::pair<uint32_t, int>, uint32_t> wedge_of;  // (position, block) -> wedge
-  for (size_t t = 0; t < small.mesh.triangle_count(); ++t) {
-    const int cell = int(t / 2), block = (cell % 8) / 2 + 4 * ((cell / 8) / 2);
-    core::Tri tri = small.mesh.triangles[t];
-    for (auto& w : tri) {
-      const uint32_t p = small.mesh.wedge_position[w];
-      auto [it, fresh] = wedge_of.try_emplace({p, block}, uint32_t(m.wedge_count()));
-      if (fresh) {
-        m.wedge_position.push_back(p0 + p);
-        m.uv[0].push_back({small.mesh.uv[0][w][0] * 0.2f + 0.25f * float(block % 4), small.mesh.uv[0][w][1] * 0.2f + 0.25f * float(block / 4)});
-        m.normal.push_back(small.mesh.normal[w]);
-      }
-      w = it->second;
+// An open sheet with a wavy outline (a rug): its faces are coplanar, so the face planes say
+// nothing about its border; the border's constraint planes keep the outline where it was over
+// many collapses. Measured: how far the original border vertices lie from the result's border.
+TEST(Decimate, AFlatSheetKeepsItsWavyOutline) {
+  const int n = 24;
+  Asset a = test::make_grid(n);
+  const double kPi = 3.14159265358979;
+  for (auto& p : a.mesh.positions) {
+    const float x = p[0], y = p[1];
+    if (y == 0 || y == 1) p[1] += float((y == 0 ? -1 : 1) * 0.02 * std::sin(2 * kPi * 5 * x));
+    if (x == 0 || x == 1) p[0] += float((x == 0 ? -1 : 1) * 0.02 * std::sin(2 * kPi * 5 * y));
+  }
+  std::vector<core::Vec3> outline;
+  for (auto& p : a.mesh.positions)
+    if (p[0] <= 0.03f || p[0] >= 0.97f || p[1] <= 0.03f || p[1] >= 0.97f) outline.push_back(p);
+  auto r = run(a, a.mesh.triangle_count() / 10, false);
+  const core::Mesh& m = r.asset.mesh;
+  std::map<std::pair<uint32_t, uint32_t>, int> edges;  // by position, counted over faces
+  for (const core::Tri& t : m.triangles)
+    for (int k = 0; k < 3; ++k) {
+      uint32_t p = m.wedge_position[t[k]], q = m.wedge_position[t[(k + 1) % 3]];
+      ++edges[{std::min(p, q), std::max(p, q)}];
     }
-    m.triangles.push_back(tri);
-    m.triangle_material.push_back(0);
-    m.triangle_part.push_back(1);
+  double worst = 0;
+  for (const core::Vec3& o : outline) {
+    double best = 1e30;
+    for (const auto& [e, faces] : edges) {
+      if (faces != 1) continue;
+      const core::Vec3 &p = m.positions[e.first], &q = m.positions[e.second];
+      const double dx = q[0] - p[0], dy = q[1] - p[1], l2 = dx * dx + dy * dy;
+      const double s = l2 > 0 ? std::clamp(((o[0] - p[0]) * dx + (o[1] - p[1]) * dy) / l2, 0.0, 1.0) : 0.0;
+      const double ex = o[0] - (p[0] + s * dx), ey = o[1] - (p[1] + s * dy);
+      best = std::min(best, std::sqrt(ex * ex + ey * ey));
+    }
+    worst = std::max(worst, best);
   }
-  a.parts.push_back(core::Part{"hardware", 1, 1, 0, nullptr});
-  const size_t target = m.triangle_count() / 4;
-  auto count = [](const core::DecimateResult& r, uint32_t part) {
-    return size_t(std::count(r.asset.mesh.triangle_part.begin(), r.asset.mesh.triangle_part.end(), part));
-  };
-  DecimateOptions off;
-  off.small_part_fraction = 0;
-  auto kept = run(a, target, false, off);
-  auto early = run(a, target, false);
-  for (const auto* r : {&kept, &early}) {  // the target is met (a collapse removes one or two faces)
-    ASSERT_LE(r->asset.mesh.triangle_count(), target);
-    ASSERT_GE(r->asset.mesh.triangle_count() + 1, target);
+  // without the border planes: 0.0035 (the collapses along the border straighten the waves)
+  EXPECT_LT(worst, 1e-3) << "the outline's waves (amplitude 0.02) are kept";
+}
+
+// Seam-dense parts beside a smooth surface: in default mode they give up faces by re-shaping
+// their seams while the surface still has cheap collapses, instead of keeping them until the
+// surface runs out; with early_reshape off they keep them. Small ones (feet, handles: 0.25% of
+// the surface's area) and large ones (a toy car's body beside its ground cloth: 25%) alike.
+TEST(Decimate, SeamDensePartsGiveUpFacesBeforeTheSmoothSurfaceDoes) {
+  for (const float scale : {0.05f, 0.5f}) {
+    SCOPED_TRACE(scale);
+    Asset a = test::make_bumpy_grid(16);
+    // the part: an 8 x 8 grid, `scale` of the surface's size, every 2 x 2 block of cells its own
+    // UV island; once its seams are straightened only seam re-shaping (stage 4) can shrink it
+    const core::Asset small = test::make_grid(8);
+    core::Mesh& m = a.mesh;
+    const uint32_t p0 = uint32_t(m.positions.size());
+    for (auto p : small.mesh.positions) m.positions.push_back({p[0] * scale + 0.3f, p[1] * scale - 0.15f - scale, p[2]});
+    std::map<std::pair<uint32_t, int>, uint32_t> wedge_of;  // (position, block) -> wedge
+    for (size_t t = 0; t < small.mesh.triangle_count(); ++t) {
+      const int cell = int(t / 2), block = (cell % 8) / 2 + 4 * ((cell / 8) / 2);
+      core::Tri tri = small.mesh.triangles[t];
+      for (auto& w : tri) {
+        const uint32_t p = small.mesh.wedge_position[w];
+        auto [it, fresh] = wedge_of.try_emplace({p, block}, uint32_t(m.wedge_count()));
+        if (fresh) {
+          m.wedge_position.push_back(p0 + p);
+          m.uv[0].push_back({small.mesh.uv[0][w][0] * 0.2f + 0.25f * float(block % 4), small.mesh.uv[0][w][1] * 0.2f + 0.25f * float(block / 4)});
+          m.normal.push_back(small.mesh.normal[w]);
+        }
+        w = it->second;
+      }
+      m.triangles.push_back(tri);
+      m.triangle_material.push_back(0);
+      m.triangle_part.push_back(1);
+    }
+    a.parts.push_back(core::Part{"hardware", 1, 1, 0, nullptr});
+    const size_t target = m.triangle_count() / 16;
+    auto count = [](const core::DecimateResult& r, uint32_t part) {
+      return size_t(std::count(r.asset.mesh.triangle_part.begin(), r.asset.mesh.triangle_part.end(), part));
+    };
+    DecimateOptions off;
+    off.early_reshape = false;
+    auto kept = run(a, target, false, off);
+    auto early = run(a, target, false);
+    for (const auto* r : {&kept, &early}) {  // the target is met (a collapse removes one or two faces)
+      ASSERT_LE(r->asset.mesh.triangle_count(), target);
+      ASSERT_GE(r->asset.mesh.triangle_count() + 1, target);
+    }
+    EXPECT_LE(count(early, 1) + 5, count(kept, 1)) << "the seam-dense part gives up faces";
+    EXPECT_GT(count(early, 1), 0u);  // and is not deleted
+    EXPECT_GT(count(early, 0), count(kept, 0)) << "the surface keeps what the part gave up";
+    EXPECT_GT(early.stage_reached, 3);
+    EXPECT_EQ(kept.stage_reached, 3) << "without the rule seam re-shaping never starts at this target";
   }
-  EXPECT_LT(count(early, 1), count(kept, 1) * 3 / 4) << "the small part gives up its faces";
-  EXPECT_GT(count(early, 1), 0u);  // and is not deleted
-  EXPECT_GT(count(early, 0), count(kept, 0)) << "the surface keeps what the small part gave up";
-  EXPECT_GT(early.stage_reached, 3);
-  EXPECT_EQ(kept.stage_reached, 3) << "without the rule seam re-shaping never starts at this target";
 }
 
 TEST(Decimate, InvalidMeshIsRefused) {
