@@ -151,9 +151,12 @@ ProgressiveMesh progressive_from(const Asset& input, const DecimateResult& r) {
 void make_levels(ProgressiveMesh& pm, const std::vector<size_t>& extra) {
   pm.levels.clear();
   const size_t n = pm.splits.size();
-  auto add = [&](const std::string& name, size_t k) {
+  // one level per split count, the first name given wins: "full" and "base" come first, so a
+  // percentage or a requested face count that lands on either does not take its name (a record
+  // with no splits has both)
+  auto add = [&](const std::string& name, size_t k, bool always = false) {
     for (const Level& l : pm.levels)
-      if (l.splits == k) return;
+      if (l.splits == k && !always) return;
     Level l;
     l.name = name;
     l.splits = k;
@@ -164,6 +167,7 @@ void make_levels(ProgressiveMesh& pm, const std::vector<size_t>& extra) {
     pm.levels.push_back(l);
   };
   add("full", n);
+  add("base", 0, true);
   const size_t full = pm.faces_at(n), base = pm.faces_at(0);
   for (size_t pct = 50; pct >= 1; pct /= 2) {
     size_t faces = full * pct / 100;
@@ -171,8 +175,7 @@ void make_levels(ProgressiveMesh& pm, const std::vector<size_t>& extra) {
     add(std::to_string(pct) + "%", pm.splits_for_target(faces));
   }
   for (size_t f : extra) add(std::to_string(f), pm.splits_for_target(f));
-  add("base", 0);
-  std::sort(pm.levels.begin(), pm.levels.end(), [](const Level& a, const Level& b) { return a.splits > b.splits; });
+  std::stable_sort(pm.levels.begin(), pm.levels.end(), [](const Level& a, const Level& b) { return a.splits > b.splits; });
 }
 
 Result<ProgressiveMesh> build_progressive(const Asset& input, const ProgressiveOptions& options) {

@@ -103,6 +103,41 @@ TEST(Progressive, RefineThenCoarsenRestoresIdenticalBuffersAndStepSizeDoesNotMat
   }
 }
 
+// "full" and "base" are always in the level table: a percentage or a requested face count that
+// lands on the base's (or the full mesh's) split count does not take its name.
+TEST(Progressive, FullAndBaseKeepTheirNamesWhenAnotherLevelLandsOnThem) {
+  Asset a = test::make_bumpy_grid(16);
+  core::ProgressiveMesh pm = core::progressive_from(a, decimate_to_base(a));
+  const size_t n = pm.splits.size();
+  ASSERT_GT(n, 4u);
+  // a face count just under the first split's lands on the base, one over the full mesh's on it
+  core::make_levels(pm, {pm.faces_at(1) - 1, pm.faces_at(n) + 10});
+  auto named = [&](const std::string& name) -> const core::Level* {
+    for (const core::Level& l : pm.levels)
+      if (l.name == name) return &l;
+    return nullptr;
+  };
+  ASSERT_TRUE(named("base"));
+  ASSERT_TRUE(named("full"));
+  EXPECT_EQ(named("base")->splits, 0u);
+  EXPECT_EQ(named("full")->splits, n);
+  EXPECT_FALSE(named(std::to_string(pm.faces_at(1) - 1))) << "it is the base";
+  for (size_t i = 1; i < pm.levels.size(); ++i) EXPECT_LT(pm.levels[i].splits, pm.levels[i - 1].splits);
+  // a record with no splits has both names on its one mesh
+  core::ProgressiveMesh flat = pm;
+  flat.splits.clear();
+  flat.new_wedges.clear();
+  flat.new_triangles.clear();
+  flat.moved_corners.clear();
+  flat.wedge_updates.clear();
+  flat.wedge_moves.clear();
+  flat.verified_splits = 0;
+  core::make_levels(flat, {});
+  ASSERT_EQ(flat.levels.size(), 2u);
+  EXPECT_EQ(flat.levels.front().name, "full");
+  EXPECT_EQ(flat.levels.back().name, "base");
+}
+
 TEST(Progressive, EveryLevelIsValid) {
   for (auto& [name, a] : inputs()) {
     SCOPED_TRACE(name);
