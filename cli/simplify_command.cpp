@@ -122,7 +122,7 @@ int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o)
 }  // namespace
 
 int run_simplify(int argc, char** argv) {
-  const std::vector<std::string> flags = {"paper", "help", "json", "draco", "eval"};
+  const std::vector<std::string> flags = {"paper", "help", "json", "draco", "eval", "late-reshape"};
   Args args(argc, argv, flags);
   if (args.has("help") || args.positional().size() != 2 ||
       (!args.has("faces") && !args.has("ratio") && !args.has("levels"))) {

@@ -255,6 +255,8 @@ class Decimator {
     return stamp_;
   }
   bool edge_on_seam(uint32_t a, uint32_t b) const;
+  // edge_on_seam's test on the n faces f of edge (a, b) (at most 3 stored)
+  bool faces_make_seam(uint32_t a, uint32_t b, const uint32_t* f, int n) const;
   int seam_neighbours(uint32_t v, uint32_t* out, int max) const;
   void face_plane(uint32_t t, V3* n, double* d, double* area) const;
   Quadric current_quadric(uint32_t v) const;
@@ -268,7 +270,11 @@ class Decimator {
 
   void classify_vertices(DecimateResult* out);
   Candidate evaluate(uint32_t a, uint32_t b, const Stage& st) const;
-  Candidate evaluate_direction(uint32_t removed, uint32_t kept, Rule rule, const Stage& st) const;
+  // With `bound`, a stage 4 collapse that cannot cost less than bound (or, with ties_win, no more
+  // than it) is not finished: its cost is left infinite.
+  Candidate evaluate_direction(uint32_t removed, uint32_t kept, Rule rule, const Stage& st, double bound = kInf,
+                               bool ties_win = true) const;
+  double free_chord(uint32_t u, uint32_t v) const;
   // Whether collapse c keeps the mesh valid. With `priced` (default mode, attribute terms on),
   // first sets *priced to c.cost plus the attribute terms and, when that exceeds `bound`, returns
   // true without the remaining tests: the caller queues c again at that cost.
@@ -341,6 +347,10 @@ bool Decimator::edge_on_seam(uint32_t a, uint32_t b) const {
   uint32_t f[3];
   int n;
   edge_faces(a, b, f, &n);
+  return faces_make_seam(a, b, f, n);
+}
+
+bool Decimator::faces_make_seam(uint32_t a, uint32_t b, const uint32_t* f, int n) const {
   if (n != 2) return true;  // a border (or non-manifold) edge counts as a seam
   if (mesh_.triangle_material[f[0]] != mesh_.triangle_material[f[1]]) return true;
   uint32_t wa0 = wedge_at(f[0], a), wa1 = wedge_at(f[1], a);
@@ -349,17 +359,49 @@ bool Decimator::edge_on_seam(uint32_t a, uint32_t b) const {
 }
 
 int Decimator::seam_neighbours(uint32_t v, uint32_t* out, int max) const {
-  int n = 0;
-  for (uint32_t t : tris(v)) {
+  if (kind_[v] == kInterior) return 0;  // edge_on_seam is false on every edge of v
+  // one pass over v's triangles gathers, for each neighbour that could share a seam edge with v
+  // (not interior), the faces on that edge; each edge is then tested once (edge_on_seam's test,
+  // without its own pass to find the faces)
+  constexpr int kMax = 64;
+  uint32_t cand[kMax], faces[kMax][3];
+  int nfaces[kMax], nc = 0;
+  const Tris ts = tris(v);
+  if (ts.size() > size_t(kMax) / 2) {  // a vertex of very high valence: the plain way
+    int n = 0;
+    for (uint32_t t : ts) {
+      int k = corner_of(t, v);
+      for (int j = 1; j <= 2; ++j) {
+        uint32_t w = tpos_[t][(k + j) % 3];
+        bool seen = false;
+        for (int i = 0; i < std::min(n, max); ++i) seen |= out[i] == w;
+        if (seen || !edge_on_seam(v, w)) continue;
+        if (n < max) out[n] = w;
+        ++n;
+      }
+    }
+    return n;
+  }
+  for (uint32_t t : ts) {
     int k = corner_of(t, v);
     for (int j = 1; j <= 2; ++j) {
       uint32_t w = tpos_[t][(k + j) % 3];
-      bool seen = false;
-      for (int i = 0; i < std::min(n, max); ++i) seen |= out[i] == w;
-      if (seen || !edge_on_seam(v, w)) continue;
-      if (n < max) out[n] = w;
-      ++n;
+      if (kind_[w] == kInterior) continue;
+      int i = 0;
+      while (i < nc && cand[i] != w) ++i;
+      if (i == nc) {
+        cand[nc] = w;
+        nfaces[nc++] = 0;
+      }
+      if (nfaces[i] < 3) faces[i][nfaces[i]] = t;
+      ++nfaces[i];
     }
+  }
+  int n = 0;
+  for (int i = 0; i < nc; ++i) {
+    if (!faces_make_seam(v, cand[i], faces[i], nfaces[i])) continue;
+    if (n < max) out[n] = cand[i];
+    ++n;
   }
   return n;
 }
@@ -385,7 +427,28 @@ Quadric Decimator::current_quadric(uint32_t v) const {
   return q;
 }
 
-Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const Stage& st) const {
+// A stage 4 collapse of seam vertex u onto v: the seam or border lines through u now end at v
+// instead; how far u lies from the nearest of them, squared, of the diagonal squared, weighted
+// by u's share of the surface like a stage 2 chord (on a flat sheet the planes alone would let
+// its border erode for nothing).
+double Decimator::free_chord(uint32_t u, uint32_t v) const {
+  uint32_t nb[16];
+  const int n = std::min(seam_neighbours(u, nb, 16), 16);
+  const V3 pu = v3(mesh_.positions[u]), pv = v3(mesh_.positions[v]);
+  double best = kInf;
+  for (int i = 0; i < n; ++i) {
+    if (nb[i] == v) continue;
+    const V3 vx = v3(mesh_.positions[nb[i]]) - pv, vu = pu - pv;
+    const double lx = dot(vx, vx), s = lx > 0 ? std::clamp(dot(vu, vx) / lx, 0.0, 1.0) : 0.0;
+    const V3 off = vu - vx * s;
+    best = std::min(best, dot(off, off));
+  }
+  if (best == kInf) best = dot(pu - pv, pu - pv);  // u's only seam edge goes to v: it vanishes
+  return best * inv_diag2_ * std::max(quadric_[u].w, 1e-30) / mean_weight_;
+}
+
+Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const Stage& st, double bound,
+                                        bool ties_win) const {
   Candidate c;
   c.removed = u;
   c.kept = v;
@@ -411,23 +474,6 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
     chord = lx > 0 ? dot(cross(vu, vx), cross(vu, vx)) / lx * inv_diag2_ : dot(vu, vu) * inv_diag2_;
     // weighted like E_shape's total: moving the border of large faces costs more pixels
     if (!opt_.paper) chord *= std::max(quadric_[u].w, 1e-30) / mean_weight_;
-  }
-  if (rule == kFree && kind_[u] == kSeam && !opt_.paper) {
-    // the seam or border lines through u now end at v instead: how far u lies from the nearest of
-    // them (on a flat sheet the planes alone would let its border erode for nothing)
-    uint32_t nb[16];
-    const int n = std::min(seam_neighbours(u, nb, 16), 16);
-    const V3 pu = v3(mesh_.positions[u]), pv = v3(mesh_.positions[v]);
-    double best = kInf;
-    for (int i = 0; i < n; ++i) {
-      if (nb[i] == v) continue;
-      const V3 vx = v3(mesh_.positions[nb[i]]) - pv, vu = pu - pv;
-      const double lx = dot(vx, vx), s = lx > 0 ? std::clamp(dot(vu, vx) / lx, 0.0, 1.0) : 0.0;
-      const V3 off = vu - vx * s;
-      best = std::min(best, dot(off, off));
-    }
-    if (best == kInf) best = dot(pu - pv, pu - pv);  // u's only seam edge goes to v: it vanishes
-    chord = best * inv_diag2_ * std::max(quadric_[u].w, 1e-30) / mean_weight_;
   }
   Quadric q = quadric_[u];
   q += quadric_[v];
@@ -477,6 +523,11 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
   // the paper ranks by its mixed energy; the default mode ranks by distance (shape error plus how
   // far a seam or border line moves), keeping E_seam as a legality threshold per stage
   c.cost = opt_.paper ? opt_.lambda * c.shape + (1 - opt_.lambda) * seam : c.shape + chord + free_cost(rule, u, st);
+  if (rule == kFree && kind_[u] == kSeam && !opt_.paper) {
+    // the chord only adds: a collapse already no better than `bound` without it is not needed
+    if (ties_win ? c.cost > bound : c.cost >= bound) return Candidate{};
+    c.cost += free_chord(u, v);
+  }
   return c;
 }
 
@@ -488,9 +539,15 @@ Candidate Decimator::evaluate(uint32_t a, uint32_t b, const Stage& st) const {
   ba = gate(ba);
   Candidate best;
   if (ab == kGeneral) return evaluate_direction(a, b, ab, st);  // symmetric
+  if (ab == kFree && ba != kForbidden && ba != kFree) {
+    // the other direction first, so the stage 4 one can stop early (a wins ties, as below)
+    Candidate c = evaluate_direction(b, a, ba, st);
+    best = evaluate_direction(a, b, ab, st, c.cost, true);
+    return c.cost < best.cost ? c : best;
+  }
   if (ab != kForbidden) best = evaluate_direction(a, b, ab, st);
   if (ba != kForbidden) {
-    Candidate c = evaluate_direction(b, a, ba, st);
+    Candidate c = evaluate_direction(b, a, ba, st, best.cost, false);
     if (c.cost < best.cost) best = c;
   }
   return best;
