@@ -709,7 +709,10 @@ Status decode_batch(const uint8_t* data, size_t size, DecodeState& st, const Dec
     return s;
   };
   const size_t stride = pm.attribute_stride;
-  pm.splits.reserve(n_splits + std::min<size_t>(count, 1u << 16));
+  // room for this batch, growing geometrically: an exact reserve per batch would copy every
+  // split decoded so far at every batch
+  if (const size_t need = n_splits + std::min<size_t>(count, 1u << 16); need > pm.splits.capacity())
+    pm.splits.reserve(std::max(need, 2 * pm.splits.capacity()));
   const Quantization& q = st.quantization;
   auto dequant_row = [&](const int32_t* a) {
     const size_t at = pm.attributes.size();
