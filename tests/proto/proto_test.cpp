@@ -179,7 +179,10 @@ std::string golden_name(size_t i, const std::string& version = kGoldenVersion) {
 }
 
 // The format is frozen per version: the same input encodes to the same bytes. After a deliberate
-// change, bump the version and run with VENEER_UPDATE_GOLDEN=1 (keeping the old files).
+// change, bump the version and run with VENEER_UPDATE_GOLDEN=1 (keeping the old files). The
+// input is the decimator's record of the grid, so a change of the decimator's choices changes it
+// too: then the current version's files are rewritten without a bump, once the old ones still
+// decode to the grid (EveryVersionsGoldenFilesDecodeToTheGrid, run before rewriting).
 TEST(ProtoGolden, GridEncodesToTheCurrentVersionsGoldenBytes) {
   Golden g = golden_encoding();
   ASSERT_GE(g.files.size(), 3u) << "expected several batches at 512 bytes";
