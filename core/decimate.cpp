@@ -122,6 +122,10 @@ struct Stage {
 // to come after their cheap ones.
 constexpr double kReshapeCost = 1e-3;
 
+// A part with fewer seam vertices than this fraction of its vertices keeps stage 4 for the last
+// queue (decimate.h).
+constexpr double kSparseSeams = 0.1;
+
 // The weight of an open border's constraint planes, per squared edge length (decimate.h).
 constexpr double kBorderWeight = 10;
 
@@ -312,6 +316,7 @@ class Decimator {
   std::vector<uint32_t> vt_begin_, vt_size_;  // where each list's triangles start, how many
   size_t pool_used_ = 0;
   std::vector<uint8_t> kind_;
+  std::vector<uint8_t> late_;  // per position: in a part with few seams (stage 4 waits for the last queue)
   std::vector<Quadric> quadric_;
   CostHeap heap_;
   std::vector<uint32_t> last_push_;  // per position: serial of its last re-scoring
@@ -537,6 +542,10 @@ Candidate Decimator::evaluate(uint32_t a, uint32_t b, const Stage& st) const {
   auto gate = [&](Rule r) { return (r == kOntoSeam && !st.onto_seam) || (r == kFree && !st.free) ? kForbidden : r; };
   ab = gate(ab);
   ba = gate(ba);
+  if (!st.last_resort && !late_.empty()) {
+    if (ab == kFree && late_[a]) ab = kForbidden;
+    if (ba == kFree && late_[b]) ba = kForbidden;
+  }
   Candidate best;
   if (ab == kGeneral) return evaluate_direction(a, b, ab, st);  // symmetric
   if (ab == kFree && ba != kForbidden && ba != kFree) {
@@ -1294,6 +1303,25 @@ Status Decimator::run(DecimateResult* out) {
     double sum = 0;
     for (const Quadric& q : quadric_) sum += q.w;
     mean_weight_ = np && sum > 0 ? sum / double(np) : 1.0;
+  }
+  if (!opt_.paper && opt_.early_reshape) {
+    // parts with few seams re-shape them last (decimate.h): each position counts for the part
+    // of its first triangle
+    std::vector<uint32_t> ids(mesh_.triangle_part.begin(), mesh_.triangle_part.end());
+    std::sort(ids.begin(), ids.end());
+    ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+    std::vector<uint32_t> part_of(np, kNone), total(ids.size(), 0), seams(ids.size(), 0);
+    for (uint32_t p = 0; p < np; ++p) {
+      const Tris ts = tris(p);
+      if (ts.size() == 0) continue;
+      const uint32_t i = uint32_t(std::lower_bound(ids.begin(), ids.end(), mesh_.triangle_part[*ts.begin()]) - ids.begin());
+      part_of[p] = i;
+      ++total[i];
+      seams[i] += kind_[p] != kInterior;
+    }
+    late_.assign(np, 0);
+    for (uint32_t p = 0; p < np; ++p)
+      if (part_of[p] != kNone) late_[p] = double(seams[part_of[p]]) < kSparseSeams * double(total[part_of[p]]);
   }
   cos_free_angle_ = std::cos(std::max(opt_.max_normal_angle_deg, 135.0) * M_PI / 180.0);
   std::vector<Stage> stages;

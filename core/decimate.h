@@ -62,7 +62,10 @@
 // queue to run out, seam-dense parts (a toy car's body, a chair's feet and hardware) kept their
 // triangles while flat sheets beside them lost theirs at any cost: ToyCar's ground cloth went
 // from 17,605 triangles to 31 at 10% (23.4 unlit RMS; now 3.4), and WickerChair at 20% is
-// 13.1 -> 10.1 (peers.md). `early_reshape = false` keeps stage 4 for when nothing else is left.
+// 13.1 -> 10.1 (peers.md). Parts where fewer than one vertex in ten lies on a seam keep stage 4
+// for the last queue: on a smooth chart re-shaping early trades texture for little (Duck at 20%:
+// 2.85 unlit RMS with this rule, 3.95 without; the furniture set's results are the same either
+// way). `early_reshape = false` keeps stage 4 for when nothing else is left, on every part.
 // A removed vertex on a seam or border is also priced by how far it lies from the seam lines
 // that now end at the kept vertex, like a stage 2 collapse's chord.
 // Open borders carry constraint planes (Garland and Heckbert's): through each border edge, the

@@ -405,6 +405,23 @@ TEST(Decimate, TinyPartsAreNotDeleted) {
   EXPECT_GT(r.asset.mesh.triangle_count(), 4u);
 }
 
+// A part where few vertices lie on a seam (a zig-zag UV seam across a large grid: 9% of its
+// vertices with the border) re-shapes its seams last, as with early_reshape off: on a smooth
+// chart early re-shaping trades texture for little.
+TEST(Decimate, APartWithFewSeamsReshapesThemLast) {
+  Asset a = seamed_grid(64, false);
+  const size_t target = a.mesh.triangle_count() / 40;
+  DecimateOptions late;
+  late.early_reshape = false;
+  auto lazy = run(a, target, false, late);
+  auto def = run(a, target, false);
+  // (checked: with every part allowed to re-shape early, stage 4 is used before this target and
+  // the results differ)
+  EXPECT_EQ(def.stage_reached, 3) << "no seam re-shaping was needed before the target";
+  EXPECT_EQ(def.asset.mesh.triangles, lazy.asset.mesh.triangles);
+  EXPECT_EQ(def.asset.mesh.positions, lazy.asset.mesh.positions);
+}
+
 // An open sheet with a wavy outline (a rug): its faces are coplanar, so the face planes say
 // nothing about its border; the border's constraint planes keep the outline where it was over
 // many collapses. Measured: how far the original border vertices lie from the result's border.
