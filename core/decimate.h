@@ -66,8 +66,8 @@
 // for the last queue: on a smooth chart re-shaping early trades texture for little (Duck at 20%:
 // 2.85 unlit RMS with this rule, 3.95 without; the furniture set's results are the same either
 // way). `early_reshape = false` keeps stage 4 for when nothing else is left, on every part.
-// A removed vertex on a seam or border is also priced by how far it lies from the seam lines
-// that now end at the kept vertex, like a stage 2 collapse's chord.
+// A stage 4 collapse of a vertex on a seam or border is also priced by how far that vertex lies
+// from the seam lines that now end at the kept vertex, like a stage 2 collapse's chord.
 // Open borders carry constraint planes (Garland and Heckbert's): through each border edge, the
 // plane perpendicular to its face, weighted by 10 times the edge's squared length, added to the
 // quadrics of both ends. A border retracting along itself then costs how far it moves from where
