@@ -367,45 +367,34 @@ int Decimator::seam_neighbours(uint32_t v, uint32_t* out, int max) const {
   if (kind_[v] == kInterior) return 0;  // edge_on_seam is false on every edge of v
   // one pass over v's triangles gathers, for each neighbour that could share a seam edge with v
   // (not interior), the faces on that edge; each edge is then tested once (edge_on_seam's test,
-  // without its own pass to find the faces)
-  constexpr int kMax = 64;
-  uint32_t cand[kMax], faces[kMax][3];
-  int nfaces[kMax], nc = 0;
+  // without its own pass to find the faces). At most two neighbours per triangle.
+  struct Near {
+    uint32_t w;
+    int n;         // faces on edge (v, w)
+    uint32_t f[3];  // the first three
+  };
   const Tris ts = tris(v);
-  if (ts.size() > size_t(kMax) / 2) {  // a vertex of very high valence: the plain way
-    int n = 0;
-    for (uint32_t t : ts) {
-      int k = corner_of(t, v);
-      for (int j = 1; j <= 2; ++j) {
-        uint32_t w = tpos_[t][(k + j) % 3];
-        bool seen = false;
-        for (int i = 0; i < std::min(n, max); ++i) seen |= out[i] == w;
-        if (seen || !edge_on_seam(v, w)) continue;
-        if (n < max) out[n] = w;
-        ++n;
-      }
-    }
-    return n;
-  }
+  Near local[64];
+  std::vector<Near> heap;  // a vertex of very high valence
+  if (2 * ts.size() > 64) heap.resize(2 * ts.size());
+  Near* near = heap.empty() ? local : heap.data();
+  int nc = 0;
   for (uint32_t t : ts) {
     int k = corner_of(t, v);
     for (int j = 1; j <= 2; ++j) {
       uint32_t w = tpos_[t][(k + j) % 3];
       if (kind_[w] == kInterior) continue;
       int i = 0;
-      while (i < nc && cand[i] != w) ++i;
-      if (i == nc) {
-        cand[nc] = w;
-        nfaces[nc++] = 0;
-      }
-      if (nfaces[i] < 3) faces[i][nfaces[i]] = t;
-      ++nfaces[i];
+      while (i < nc && near[i].w != w) ++i;
+      if (i == nc) near[nc++] = {w, 0, {}};
+      if (near[i].n < 3) near[i].f[near[i].n] = t;
+      ++near[i].n;
     }
   }
   int n = 0;
   for (int i = 0; i < nc; ++i) {
-    if (!faces_make_seam(v, cand[i], faces[i], nfaces[i])) continue;
-    if (n < max) out[n] = cand[i];
+    if (!faces_make_seam(v, near[i].w, near[i].f, near[i].n)) continue;
+    if (n < max) out[n] = near[i].w;
     ++n;
   }
   return n;

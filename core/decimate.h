@@ -178,7 +178,7 @@ struct DecimateResult {
 Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& options);
 
 // The same, decimating the input's own mesh instead of a copy of it: the peak memory is lower by
-// that copy (about 85 bytes per input vertex, a fifth of the whole), for callers that are done
+// that copy (314 -> 233 bytes per input vertex on the bench's 293K-face input), for callers done
 // with the input (`veneer simplify` to one file). An input the checks refuse (kInvalidInput) is
 // left as it was; once the run starts, `input` is left without its mesh, also when progress
 // cancels it (kCancelled).

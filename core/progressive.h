@@ -131,8 +131,11 @@ Result<ProgressiveMesh> build_progressive(const Asset& input, const ProgressiveO
 // collapses the record inverts); a result without the log gives its mesh alone, with no splits.
 ProgressiveMesh progressive_from(const Asset& input, const DecimateResult& result);
 
-// Adds the default level table (face counts halving from the full mesh down to the base) plus
-// `extra` face counts; levels are sorted from the finest.
+// Replaces pm.levels with the default level table (face counts halving from the full mesh down
+// to the base) plus `extra` face counts (each at the largest split count with at most that many
+// faces), sorted from the finest. One level per split count; "full" and "base" are always there
+// and keep their names when another level lands on their split count (a record with no splits
+// has both, on the same mesh).
 void make_levels(ProgressiveMesh& pm, const std::vector<size_t>& extra);
 
 // The mesh with the first k splits applied, as an asset the exporter writes (materials etc. of
