@@ -1,6 +1,7 @@
 // bench_refine: split apply rate of the reference client (core/refine.h) and the memory of the
 // progressive record, one line per model. Not a test.
 //   usage: bench_refine [MODEL...]   (default: the largest shared models)
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <string>
@@ -61,6 +62,21 @@ int main(int argc, char** argv) {
     std::printf("%-28s %9zu %9zu %14.1f %13.3gM %13.3gM %13.3gM %13.3gM %12.2f\n", name.c_str(), a->mesh.triangle_count(), n,
                 n ? double(pm->record_bytes()) / double(n) : 0.0, n / best_refine / 1e6, n / best_cold / 1e6, n / first / 1e6,
                 n / best_coarsen / 1e6, build);
+    // where the record's bytes go, per split (rows per split, bytes per split)
+    auto row = [&](const char* what, size_t rows, size_t bytes) {
+      std::printf("%s %.2f x %zu B = %.1f B", what, n ? double(rows) / double(n) : 0.0, bytes,
+                  n ? double(rows * bytes) / double(n) : 0.0);
+    };
+    std::printf("  record per split: ");
+    row("split", n, sizeof(core::VertexSplit));
+    row(", triangles", pm->new_triangles.size(), sizeof(core::NewTriangle));
+    row(", wedges", pm->new_wedges.size(), sizeof(core::NewWedge));
+    row(", moved corners", pm->moved_corners.size(), sizeof(core::MovedCorner));
+    row(", updates", pm->wedge_updates.size(), sizeof(core::WedgeUpdate));
+    row(", wedge moves", pm->wedge_moves.size(), sizeof(uint32_t));
+    row(", attribute rows", pm->attributes.size() / std::max<size_t>(1, pm->attribute_stride),
+        pm->attribute_stride * sizeof(float));
+    std::printf("\n");
   }
   return 0;
 }
