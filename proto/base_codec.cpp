@@ -205,7 +205,7 @@ Result<DecodeState> decode_base(const uint8_t* data, size_t size, const DecodeLi
   r.skip(4);
   uint32_t major = r.u8(), minor = r.u8();
   r.u16();
-  if (major < uint32_t(kOldestReadMajor) || major > uint32_t(kFormatMajor))  // the base is the same in 1 and 2
+  if (major < uint32_t(kOldestReadMajor) || major > uint32_t(kFormatMajor))  // the base is the same in 1, 2 and 3
     return Status(StatusCode::kUnsupportedVersion, "base mesh format " + std::to_string(major) + "." +
                                                         std::to_string(minor) + " (this build reads " + kReadsVersions + ")");
   uint32_t np = r.u32(), nw = r.u32(), nt = r.u32(), nmat = r.u32(), nparts = r.u32();

@@ -10,7 +10,9 @@
 // corners are one adaptive bit per corner of C (in 2.0 modelled by the side of the split the
 // corner's triangle falls on, read from the new triangles). Positions are quantized deltas (s's
 // move, then t relative to s), attributes residuals against a reference wedge named the same way
-// (in 2.0 the largest normal component against what unit length leaves).
+// (from 2.0 on the largest normal component against what unit length leaves; from 3.0 on the
+// reference row carried to the new place through the affine map of a triangle at s, which
+// follows the texture chart).
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -25,7 +27,7 @@ namespace internal {
 namespace {
 
 constexpr uint32_t kEscape = 63;
-// Normal prediction (version 2) needs max^2 exact in a double: the browser client computes it so.
+// Normal prediction (version 2 on) needs max^2 exact in a double: the browser client computes it so.
 constexpr int kMaxPredictedNormalBits = 26;
 constexpr size_t kMaxPerSplit = 1u << 16;  // new wedges, triangles, moves, updates, extra corners
 
@@ -320,11 +322,12 @@ struct Coder {
   std::vector<int64_t> row_max;          // the grid maximum of each row component
   int normal_at = -1;  // row offset of the normal when its largest component is predicted, else -1
   int64_t nmax = 0;
+  std::vector<int32_t> chart_row, best_row;  // version 3: a chart prediction; the encoder's best
   // `major`: the batch format version being read or written (1 predicts neither a normal
-  // component nor the fan side)
+  // component nor the fan side, 2 no chart)
   uint32_t major;
   Coder(const Quantization& quant, size_t stride, uint32_t major_version)
-      : q(quant), m(stride), scratch(stride), major(major_version) {
+      : q(quant), m(stride), scratch(stride), chart_row(stride), best_row(stride), major(major_version) {
     for (size_t k = 0; k < stride; ++k) row_max.push_back(int64_t(max_attr(k)));
     if (major >= 2 && q.normal.bits >= 1 && q.normal.bits <= kMaxPredictedNormalBits && stride >= 2 * q.uv.size() + 3) {
       normal_at = int(2 * q.uv.size());
@@ -374,6 +377,63 @@ struct Coder {
     if (j >= 0) res[n] = a[j] - predict_normal(a, j, ref);
     return j;
   }
+  // Version 3 (FORMAT.md 4.3, "Chart prediction"): the row of wedge w (a wedge at s) carried to
+  // position `to` through the affine map (positions to attributes) of a triangle of C whose
+  // corner at s has w: the triangle whose sector, seen from s, holds `to` (barycentric pair
+  // (al, be) of to - s in its edges, least squares; the least sum of squared negative parts, the
+  // first on ties). Everything is the double arithmetic FORMAT.md spells out, in that order, so
+  // the browser client computes the same row. Writes chart_row and returns it, or null when no
+  // triangle of C has w at s with a non-degenerate shape (or before version 3).
+  const int32_t* chart_predict(const Topology& t, uint32_t s, uint32_t w, const std::array<int32_t, 3>& to) {
+    if (major < 3) return nullptr;
+    const size_t stride = t.attribute_stride;
+    const auto& ps = t.position[s];
+    bool found = false;
+    double best_pen = 0, al = 0, be = 0;
+    uint32_t wa = 0, wb = 0;
+    for (uint32_t c : cx.corners) {
+      if (t.corner_wedge[c] != w) continue;
+      const uint32_t b = c - c % 3;
+      const uint32_t xa = t.corner_wedge[b + (c % 3 + 1) % 3], xb = t.corner_wedge[b + (c % 3 + 2) % 3];
+      const auto& pa = t.position[t.wedge_position[xa]];
+      const auto& pb = t.position[t.wedge_position[xb]];
+      double e1[3], e2[3], d[3];
+      for (size_t k = 0; k < 3; ++k) {
+        e1[k] = double(pa[k]) - double(ps[k]);
+        e2[k] = double(pb[k]) - double(ps[k]);
+        d[k] = double(to[k]) - double(ps[k]);
+      }
+      const double g11 = e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2];
+      const double g12 = e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2];
+      const double g22 = e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2];
+      const double r1 = e1[0] * d[0] + e1[1] * d[1] + e1[2] * d[2];
+      const double r2 = e2[0] * d[0] + e2[1] * d[1] + e2[2] * d[2];
+      const double det = g11 * g22 - g12 * g12;
+      if (!(det > 0)) continue;
+      const double a1 = (g22 * r1 - g12 * r2) / det, b1 = (g11 * r2 - g12 * r1) / det;
+      const double pen = (a1 < 0 ? a1 * a1 : 0.0) + (b1 < 0 ? b1 * b1 : 0.0);
+      if (found && !(pen < best_pen)) continue;
+      found = true;
+      best_pen = pen, al = a1, be = b1, wa = xa, wb = xb;
+    }
+    if (!found) return nullptr;
+    const int32_t* us = &t.wedge_attributes[size_t(w) * stride];
+    const int32_t* ua = &t.wedge_attributes[size_t(wa) * stride];
+    const int32_t* ub = &t.wedge_attributes[size_t(wb) * stride];
+    for (size_t k = 0; k < stride; ++k) {
+      double v = double(us[k]) + al * double(ua[k] - us[k]) + be * double(ub[k] - us[k]);
+      v = std::min(std::max(v, 0.0), double(row_max[k]));
+      chart_row[k] = int32_t(std::floor(v + 0.5));
+    }
+    return chart_row.data();
+  }
+  // The reference row of a new wedge at position `pos` whose reference is wedge w.
+  const int32_t* new_wedge_ref(const Topology& t, const SplitData& sd, uint32_t w, uint32_t W, uint32_t pos) {
+    if (w < W && pos == uint32_t(t.position.size()))
+      if (const int32_t* c = chart_predict(t, sd.s, w, sd.qt)) return c;
+    return attr_of(t, sd, w, W);
+  }
+
   void encode_row(RangeEncoder& e, const int32_t* a, const int32_t* ref, size_t stride) {
     int32_t* res = scratch.data();
     const int j = residuals(a, ref, stride, res);
@@ -449,16 +509,17 @@ struct Coder {
       sink(&FieldBits::attributes);
       const int32_t* a = &sd.wedge_attr[size_t(j) * stride];
       // the reference with the cheapest residual: none (0), an L entry (1 + index)
-      uint32_t best_sym = 0, best_w = 0;
+      uint32_t best_sym = 0;
       long best = row_cost(a, nullptr, stride);
       for (size_t i = 0; i < cx.cands.size() && i + 1 < kEscape; ++i) {
         uint32_t w = cx.cands[i];
         if (w >= W && w - W >= j) continue;
-        long c = row_cost(a, attr_of(t, sd, w, W), stride);
-        if (c < best) best = c, best_sym = uint32_t(i + 1), best_w = w;
+        const int32_t* ref = new_wedge_ref(t, sd, w, W, sd.wedge_pos[j]);
+        long c = row_cost(a, ref, stride);
+        if (c < best) best = c, best_sym = uint32_t(i + 1), std::copy(ref, ref + stride, best_row.begin());
       }
       m.attr_ref.encode(e, best_sym);
-      encode_row(e, a, best_sym ? attr_of(t, sd, best_w, W) : nullptr, stride);
+      encode_row(e, a, best_sym ? best_row.data() : nullptr, stride);
     }
     sink(&FieldBits::connectivity);
     m.n_tris.encode(e, uint32_t(sd.tris.size()));
@@ -482,7 +543,8 @@ struct Coder {
       uint32_t w = sd.update_wedge[u];
       encode_ref(e, m.update_ref, cx, w, W);
       sink(&FieldBits::attributes);
-      encode_row(e, &sd.update_attr[u * stride], &t.wedge_attributes[size_t(w) * stride], stride);
+      const int32_t* ref = chart_predict(t, sd.s, w, sd.qs);  // version 3: carried to s's new place
+      encode_row(e, &sd.update_attr[u * stride], ref ? ref : &t.wedge_attributes[size_t(w) * stride], stride);
     }
     sink(&FieldBits::connectivity);
     // moved corners: one bit per corner of C, then the others by id
@@ -558,7 +620,7 @@ struct Coder {
         if (sym - 1 >= cx.cands.size()) return "attribute reference out of range";
         uint32_t w = cx.cands[sym - 1];
         if (w >= W && w - W >= j) return "attribute reference names a wedge not decoded yet";
-        r = attr_of(t, sd, w, W);
+        r = new_wedge_ref(t, sd, w, W, pos);
       }
       if (const char* err = decode_row(d, r, stride, &sd.wedge_attr[at]); *err) return err;
     }
@@ -593,7 +655,8 @@ struct Coder {
       sd.update_wedge.push_back(w);
       const size_t at = sd.update_attr.size();
       sd.update_attr.resize(at + stride);
-      if (const char* err = decode_row(d, &t.wedge_attributes[size_t(w) * stride], stride, &sd.update_attr[at]); *err)
+      const int32_t* ref = chart_predict(t, sd.s, w, sd.qs);  // version 3: carried to s's new place
+      if (const char* err = decode_row(d, ref ? ref : &t.wedge_attributes[size_t(w) * stride], stride, &sd.update_attr[at]); *err)
         return err;
     }
     predict_sides(t, sd, P, W);
@@ -614,10 +677,10 @@ struct Coder {
   }
 };
 
-void write_batch_header(ByteWriter& w, size_t first, size_t count, const Topology& t) {
+void write_batch_header(ByteWriter& w, size_t first, size_t count, const Topology& t, int major) {
   w.raw(kBatchMagic, 4);
-  w.u8(kFormatMajor);
-  w.u8(kFormatMinor);
+  w.u8(uint8_t(major));
+  w.u8(major == kFormatMajor ? kFormatMinor : 0);
   w.u16(0);
   w.u32(uint32_t(first));
   w.u32(uint32_t(count));
@@ -631,13 +694,13 @@ constexpr size_t kBatchHeader = 32;
 }  // namespace
 
 std::vector<uint8_t> encode_batch(const core::ProgressiveMesh& pm, const Quantization& q, Topology& t, size_t first,
-                                  size_t last, size_t max_bytes, size_t& end, FieldBits* bits) {
+                                  size_t last, size_t max_bytes, size_t& end, FieldBits* bits, int major) {
   std::vector<uint8_t> payload;
   RangeEncoder e(payload);
-  Coder coder(q, t.attribute_stride, uint32_t(kFormatMajor));
+  Coder coder(q, t.attribute_stride, uint32_t(major));
   SplitData sd;
   ByteWriter header;
-  write_batch_header(header, first, 0, t);
+  write_batch_header(header, first, 0, t, major);
   size_t i = first;
   for (; i < last; ++i) {
     from_record(pm, q, t, i, sd);

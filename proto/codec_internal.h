@@ -31,9 +31,12 @@ struct FieldBits {
 
 // Encodes splits [first, last) of `quantized` into one batch, advancing `topology` (which must be
 // the state after split `first`). When `max_bytes` > 0 the batch stops early once it reaches about
-// that size; returns the split it stopped at in `end`.
+// that size; returns the split it stopped at in `end`. `major` is the batch format version
+// written (an older one only to measure what a version gained: readers take every version from
+// kOldestReadMajor on).
 std::vector<uint8_t> encode_batch(const core::ProgressiveMesh& quantized, const Quantization& q, Topology& topology,
-                                  size_t first, size_t last, size_t max_bytes, size_t& end, FieldBits* bits = nullptr);
+                                  size_t first, size_t last, size_t max_bytes, size_t& end, FieldBits* bits = nullptr,
+                                  int major = kFormatMajor);
 
 // 64-bit FNV-1a of `bytes` as 16 hex digits (the manifest's content hashes and the ETags).
 std::string hash_hex(const std::vector<uint8_t>& bytes);

@@ -148,11 +148,11 @@ Result<Encoded> encode(const core::ProgressiveMesh& pm, const EncodeOptions& o) 
   return enc;
 }
 
-BatchStats measure_batches(const core::ProgressiveMesh& qpm, const Quantization& q) {
+BatchStats measure_batches(const core::ProgressiveMesh& qpm, const Quantization& q, int major) {
   Topology t = topology_from_base(qpm.base.mesh, q, qpm.base.materials.size(), qpm.base.parts.size());
   FieldBits fb;
   size_t end = 0;
-  std::vector<uint8_t> bytes = encode_batch(qpm, q, t, 0, qpm.splits.size(), 0, end, &fb);
+  std::vector<uint8_t> bytes = encode_batch(qpm, q, t, 0, qpm.splits.size(), 0, end, &fb, major);
   BatchStats s;
   s.splits = qpm.splits.size();
   s.bits_total = double(bytes.size()) * 8;

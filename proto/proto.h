@@ -33,10 +33,10 @@
 namespace veneer::proto {
 
 // The version this build writes, and the oldest major it still reads (FORMAT.md "Versions").
-inline constexpr int kFormatMajor = 2;
+inline constexpr int kFormatMajor = 3;
 inline constexpr int kFormatMinor = 0;
 inline constexpr int kOldestReadMajor = 1;
-inline constexpr const char* kReadsVersions = "1.x and 2.x";
+inline constexpr const char* kReadsVersions = "1.x, 2.x and 3.x";
 
 // One quantization grid: value = float(q) * (range / float(2^bits - 1)) + origin[i], in float
 // arithmetic, exactly as Draco dequantizes.
@@ -107,7 +107,8 @@ struct BatchStats {
          bits_error = 0;
 };
 // Re-encodes `pm` (already quantized by `q`) and measures where the bits go.
-BatchStats measure_batches(const core::ProgressiveMesh& quantized, const Quantization& q);
+// `major`: the batch format version to measure (an older one shows what a version gained).
+BatchStats measure_batches(const core::ProgressiveMesh& quantized, const Quantization& q, int major = kFormatMajor);
 
 // ---- decoding ----
 

@@ -193,8 +193,9 @@ class RangeDecoder {
   }
 }
 
-// FORMAT.md: the versions this client reads (2.0 predicts a normal component, section 4.3)
-const OLDEST_MAJOR = 1, FORMAT_MAJOR = 2, READS = '1.x and 2.x';
+// FORMAT.md: the versions this client reads (2.0 predicts a normal component, 3.0 carries
+// attribute rows through the chart's affine map; section 4.3)
+const OLDEST_MAJOR = 1, FORMAT_MAJOR = 3, READS = '1.x, 2.x and 3.x';
 const MAX_PREDICTED_NORMAL_BITS = 26; // max^2 stays exact in a double
 
 const probs = (n) => new Uint16Array(n).fill(1024);
@@ -383,6 +384,8 @@ class Topology {
     this.normalAt = h.q.normal && h.q.normal.bits <= MAX_PREDICTED_NORMAL_BITS ? 2 * h.uvSets : -1;
     this.nmax = h.q.normal ? h.q.normal.max : 0;
     this.predict = false; // set per batch from its major version
+    this.chart = false; // version 3: chart prediction (set per batch)
+    this.chartRow = new Array(stride).fill(0);
     this.side = []; this.nextPos = []; this.prevPos = []; // fan sides (2.0)
     // split context
     this.corners = [];
@@ -538,6 +541,47 @@ class Topology {
     return '';
   }
 
+  // FORMAT.md 4.3 "Chart prediction" (version 3): the row of wedge w (at s) carried to position
+  // to[0..2] through the affine map of the triangle of C with w at s whose sector holds `to`.
+  // The same double operations, in the same order, as the C++ coder. Returns this.chartRow, or
+  // null when no triangle of C has w at s with a non-degenerate shape (or before version 3).
+  chartPredict(s, w, to) {
+    if (!this.chart) return null;
+    const C = this.corners, cw = this.cornerWedge, wp = this.wedgePos, pos = this.pos, stride = this.stride;
+    const sx = pos[s * 3], sy = pos[s * 3 + 1], sz = pos[s * 3 + 2];
+    const dx = to[0] - sx, dy = to[1] - sy, dz = to[2] - sz;
+    let found = false, bestPen = 0, al = 0, be = 0, wa = 0, wb = 0;
+    for (let i = 0; i < C.length; i++) {
+      const c = C[i];
+      if (cw[c] !== w) continue;
+      const b = c - (c % 3);
+      const xa = cw[b + ((c % 3) + 1) % 3], xb = cw[b + ((c % 3) + 2) % 3];
+      const pa = wp[xa] * 3, pb = wp[xb] * 3;
+      const e10 = pos[pa] - sx, e11 = pos[pa + 1] - sy, e12 = pos[pa + 2] - sz;
+      const e20 = pos[pb] - sx, e21 = pos[pb + 1] - sy, e22 = pos[pb + 2] - sz;
+      const g11 = e10 * e10 + e11 * e11 + e12 * e12;
+      const g12 = e10 * e20 + e11 * e21 + e12 * e22;
+      const g22 = e20 * e20 + e21 * e21 + e22 * e22;
+      const r1 = e10 * dx + e11 * dy + e12 * dz;
+      const r2 = e20 * dx + e21 * dy + e22 * dz;
+      const det = g11 * g22 - g12 * g12;
+      if (!(det > 0)) continue;
+      const a1 = (g22 * r1 - g12 * r2) / det, b1 = (g11 * r2 - g12 * r1) / det;
+      const pen = (a1 < 0 ? a1 * a1 : 0) + (b1 < 0 ? b1 * b1 : 0);
+      if (found && !(pen < bestPen)) continue;
+      found = true;
+      bestPen = pen; al = a1; be = b1; wa = xa; wb = xb;
+    }
+    if (!found) return null;
+    const A = this.wedgeAttr, out = this.chartRow, us = w * stride, ua = wa * stride, ub = wb * stride;
+    for (let k = 0; k < stride; k++) {
+      let v = A[us + k] + al * (A[ua + k] - A[us + k]) + be * (A[ub + k] - A[us + k]);
+      v = Math.min(Math.max(v, 0), this.rowMax[k]);
+      out[k] = Math.floor(v + 0.5);
+    }
+    return out;
+  }
+
   // Decodes one split into this.sd (FORMAT.md 4.3); returns '' or what is wrong.
   decodeSplit(d, m) {
     const stride = this.stride, P = this.P, W = this.W, F = this.F, sd = this.sd;
@@ -577,7 +621,9 @@ class Topology {
         if (sym - 1 >= cands.length) return 'attribute reference out of range';
         const w = cands[sym - 1];
         if (w >= W && w - W >= j) return 'attribute reference names a wedge not decoded yet';
-        if (w < W) { refArr = this.wedgeAttr; refOff = w * stride; } else { refArr = sd.wedgeAttr; refOff = (w - W) * stride; }
+        const chart = w < W && pos === P ? this.chartPredict(s, w, sd.qt) : null;
+        if (chart) refArr = chart;
+        else if (w < W) { refArr = this.wedgeAttr; refOff = w * stride; } else { refArr = sd.wedgeAttr; refOff = (w - W) * stride; }
       }
       const err = this.decodeRow(d, m, refArr, refOff, sd.wedgeAttr, sd.wedgeAttr.length);
       if (err) return err;
@@ -619,7 +665,9 @@ class Topology {
       const w = this.ref(d, m.updateRef, W);
       if (w < 0) return 'updated wedge out of range';
       sd.updWedge.push(w);
-      const err = this.decodeRow(d, m, this.wedgeAttr, w * stride, sd.updAttr, sd.updAttr.length);
+      const chart = this.chartPredict(s, w, sd.qs); // version 3: carried to s's new place
+      const err = chart ? this.decodeRow(d, m, chart, 0, sd.updAttr, sd.updAttr.length)
+        : this.decodeRow(d, m, this.wedgeAttr, w * stride, sd.updAttr, sd.updAttr.length);
       if (err) return err;
     }
     if (this.predict) this.predictSides(s, P, W);
@@ -725,6 +773,7 @@ function decodeBatch(bytes, topo, rec) {
   const d = new RangeDecoder(bytes, r.p, r.end);
   const m = new Models(topo.stride);
   topo.predict = major >= 2;
+  topo.chart = major >= 3;
   const q = topo.h.q, stride = topo.stride, rg = topo.h.rowGrids, rd = topo.h.rowDims;
   const mark = rec.mark();
   const fail = (msg) => {

@@ -69,9 +69,12 @@ int main(int argc, char** argv) {
                           "painted_wooden_cabinet/painted_wooden_cabinet_1k.gltf",
                           "painted_wooden_stool/painted_wooden_stool_1k.gltf"})
       models.push_back(std::string(VENEER_SHARED_MODELS_DIR) + "/" + m);
-  std::printf("%-26s %7s %7s %7s %8s %6s %6s %6s %6s %6s %6s %9s %9s %6s %12s\n", "model", "faces", "splits", "base B",
-              "batch B", "bits/s", "vert", "conn", "geom", "attr", "err", "stream B", "draco B", "ratio", "decode spl/s");
-  double sum_bits = 0, sum_ratio = 0;
+  // "2.0 attr", "2.0 uncut" and "3.0 uncut": the same record coded as one batch by format 2.0
+  // (what 3.0's chart prediction saves) and by this version
+  std::printf("%-26s %7s %7s %7s %8s %6s %6s %6s %6s %6s %6s %8s %9s %9s %9s %9s %6s %12s\n", "model", "faces", "splits",
+              "base B", "batch B", "bits/s", "vert", "conn", "geom", "attr", "err", "2.0 attr", "2.0 uncut", "3.0 uncut",
+              "stream B", "draco B", "ratio", "decode spl/s");
+  double sum_bits = 0, sum_ratio = 0, sum_v2 = 0, sum_v3 = 0;
   int n_models = 0;
   for (const std::string& path : models) {
     std::string name = path.substr(path.find_last_of('/') + 1);
@@ -92,6 +95,7 @@ int main(int argc, char** argv) {
     for (const auto& b : enc->batches) batch_bytes += b.size();
     const size_t n = enc->quantized.splits.size();
     proto::BatchStats bs = proto::measure_batches(enc->quantized, enc->quantization);
+    proto::BatchStats v2 = proto::measure_batches(enc->quantized, enc->quantization, 2);
     const double per = double(std::max<size_t>(n, 1));
     core::Asset full = core::level(enc->quantized, n);
     size_t single = draco_single_rate(full.mesh, eo);
@@ -109,16 +113,19 @@ int main(int argc, char** argv) {
     }
     double bits = 8.0 * double(batch_bytes) / per;
     double ratio = single ? double(stream) / double(single) : 0;
-    std::printf("%-26s %7zu %7zu %7zu %8zu %6.1f %6.1f %6.1f %6.1f %6.1f %6.1f %9zu %9zu %6.2f %12.0f\n", name.c_str(),
-                a->mesh.triangle_count(), n, enc->base.size(), batch_bytes, bits, bs.bits_vertex / per,
-                bs.bits_connectivity / per, bs.bits_geometry / per, bs.bits_attributes / per, bs.bits_error / per, stream,
-                single, ratio, double(n) / best);
+    std::printf("%-26s %7zu %7zu %7zu %8zu %6.1f %6.1f %6.1f %6.1f %6.1f %6.1f %8.1f %9.1f %9.1f %9zu %9zu %6.2f %12.0f\n",
+                name.c_str(), a->mesh.triangle_count(), n, enc->base.size(), batch_bytes, bits, bs.bits_vertex / per,
+                bs.bits_connectivity / per, bs.bits_geometry / per, bs.bits_attributes / per, bs.bits_error / per,
+                v2.bits_attributes / per, v2.bits_total / per, bs.bits_total / per, stream, single, ratio, double(n) / best);
+    sum_v2 += v2.bits_total / per;
+    sum_v3 += bs.bits_total / per;
     sum_bits += bits;
     sum_ratio += ratio;
     ++n_models;
   }
   if (n_models)
-    std::printf("mean over %d models: %.1f bits/split (target <= 48), stream / single-rate Draco %.2f (target <= 1.3)\n",
-                n_models, sum_bits / n_models, sum_ratio / n_models);
+    std::printf("mean over %d models: %.1f bits/split (target <= 48), stream / single-rate Draco %.2f (target <= 1.3); "
+                "uncut, format 2.0 %.1f and 3.0 %.1f bits/split\n",
+                n_models, sum_bits / n_models, sum_ratio / n_models, sum_v2 / n_models, sum_v3 / n_models);
   return 0;
 }

@@ -216,7 +216,7 @@ try {
   // level (a client must keep reading what a server stored under an older version)
   const goldenDir = path.resolve(path.dirname(new URL(import.meta.url).pathname), '../data/golden');
   const goldenFiles = {}; // URL path -> file
-  for (const version of ['v1.0', 'v2.0']) {
+  for (const version of ['v1.0', 'v2.0', 'v3.0']) {
     const dir = path.join(out, `golden-${version}`);
     fs.mkdirSync(path.join(dir, 'batches'), { recursive: true });
     const src = (suffix) => path.join(goldenDir, `grid-${version}.${suffix}`);

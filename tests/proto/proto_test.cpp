@@ -106,6 +106,30 @@ TEST(Proto, DecodedBatchesRebuildEveryPrefixExactlyAsCoreDoesOnTheQuantizedRecor
   }
 }
 
+// Version 3 carries a new wedge's or an updated wedge's row through the affine map of a
+// triangle at s (FORMAT.md 4.3, "Chart prediction"). The grid's UVs and normals are affine in
+// its positions, so there the attributes cost a fraction of what 2.0 spends; on every model the
+// attribute bits go down.
+TEST(Proto, ChartPredictionCodesAttributeRowsInFewerBitsThanVersion2) {
+  for (auto& [name, a] : inputs(true)) {
+    SCOPED_TRACE(name);
+    core::ProgressiveMesh pm = build(a);
+    proto::EncodeOptions eo;
+    auto enc = proto::encode(pm, eo);
+    ASSERT_TRUE(enc.is_ok()) << enc.status().to_string();
+    proto::BatchStats v2 = proto::measure_batches(enc->quantized, enc->quantization, 2);
+    proto::BatchStats v3 = proto::measure_batches(enc->quantized, enc->quantization, 3);
+    ASSERT_GT(v3.splits, 0u);
+    std::printf("%-60s attribute bits per split: 2.0 %.1f, 3.0 %.1f\n", name.c_str(), v2.bits_attributes / double(v2.splits),
+                v3.bits_attributes / double(v3.splits));
+    EXPECT_LT(v3.bits_attributes, v2.bits_attributes);
+    EXPECT_LT(v3.bits_total, v2.bits_total);
+    if (name == "grid") {
+      EXPECT_LT(v3.bits_attributes, 0.5 * v2.bits_attributes);
+    }
+  }
+}
+
 TEST(Proto, QuantizedFullLevelIsWithinHalfAStepOfTheInput) {
   Asset a = test::make_grid(12);
   core::ProgressiveMesh pm = build(a);
@@ -205,9 +229,9 @@ TEST(ProtoGolden, GridEncodesToTheCurrentVersionsGoldenBytes) {
 }
 
 // Every version's golden files decode to the grid with its +z normals (2.0 codes normals
-// differently from 1.0).
+// differently from 1.0, 3.0 predicts attribute rows through the chart).
 TEST(ProtoGolden, EveryVersionsGoldenFilesDecodeToTheGrid) {
-  for (const std::string version : {"v1.0", "v2.0"}) {
+  for (const std::string version : {"v1.0", "v2.0", "v3.0"}) {
     SCOPED_TRACE(version);
     std::vector<uint8_t> base = read_bytes(golden_name(0, version));
     ASSERT_FALSE(base.empty()) << golden_name(0, version);
