@@ -75,6 +75,48 @@ struct Models {
     for (auto& side : moved_side)
       for (auto& m : side) m = uint16_t(kProbInit);
   }
+  // Every probability, in one fixed order: version 3 carries the models from a batch to the
+  // next (DecodeState::models), and this is how they are kept in between.
+  template <class F>
+  void for_each_probability(F&& f) {
+    auto tree = [&](auto& t) {
+      for (auto& p : t.p) f(p);
+    };
+    auto uint_model = [&](UintModel& u) {
+      tree(u.length);
+      for (auto& p : u.second) f(p);
+    };
+    uint_model(error_delta);
+    for (auto& m : dpos_s) uint_model(m.u);
+    for (auto& m : dpos_t) uint_model(m.u);
+    for (UintModel* u : {&n_wedges, &n_tris, &n_moves, &n_updates, &n_extra}) uint_model(*u);
+    f(wedge_at_t);
+    tree(attr_ref);
+    for (auto& m : attr) uint_model(m.u);
+    uint_model(normal_predicted.u);
+    for (auto& t : tri_ref) tree(t);
+    f(material_same);
+    f(part_same);
+    tree(move_ref);
+    tree(update_ref);
+    tree(corner_ref);
+    for (auto& p : moved) f(p);
+    for (auto& side : moved_side)
+      for (auto& p : side) f(p);
+  }
+  void save(std::vector<uint16_t>& out) {
+    out.clear();
+    for_each_probability([&](uint16_t& p) { out.push_back(p); });
+  }
+  // False when `in` was saved from models of another shape (another attribute stride).
+  bool load(const std::vector<uint16_t>& in) {
+    size_t n = 0;
+    for_each_probability([&](uint16_t&) { ++n; });
+    if (in.size() != n) return false;
+    size_t i = 0;
+    for_each_probability([&](uint16_t& p) { p = in[i++]; });
+    return true;
+  }
 };
 
 // The context of one split: C and L, with a wedge -> L index lookup.
@@ -694,10 +736,12 @@ constexpr size_t kBatchHeader = 32;
 }  // namespace
 
 std::vector<uint8_t> encode_batch(const core::ProgressiveMesh& pm, const Quantization& q, Topology& t, size_t first,
-                                  size_t last, size_t max_bytes, size_t& end, FieldBits* bits, int major) {
+                                  size_t last, size_t max_bytes, size_t& end, FieldBits* bits, int major,
+                                  std::vector<uint16_t>* models) {
   std::vector<uint8_t> payload;
   RangeEncoder e(payload);
   Coder coder(q, t.attribute_stride, uint32_t(major));
+  if (major >= 3 && models && !models->empty()) coder.m.load(*models);  // where the last batch left them
   SplitData sd;
   ByteWriter header;
   write_batch_header(header, first, 0, t, major);
@@ -713,6 +757,7 @@ std::vector<uint8_t> encode_batch(const core::ProgressiveMesh& pm, const Quantiz
   }
   e.finish();
   end = i;
+  if (major >= 3 && models) coder.m.save(*models);
   header.put_u32_at(12, uint32_t(end - first));
   header.put_u32_at(28, uint32_t(payload.size()));
   header.raw(payload.data(), payload.size());
@@ -747,10 +792,15 @@ Status decode_batch(const uint8_t* data, size_t size, DecodeState& st, const Dec
   // payload is a lie (no allocation is sized by it)
   if (count > 64 + size_t(payload) * 64) return corrupt("batch split count is implausible for its size");
 
+  if (!st.failed.empty()) return corrupt("an earlier batch failed (" + st.failed + "); decode again from the base");
+  // version 3 continues the models of the batch before, so the batches of a model share a version
+  if (st.batches_decoded > 0 && int(major) != st.batch_major)
+    return corrupt("batch format " + std::to_string(major) + " after batches of format " + std::to_string(st.batch_major));
   RangeDecoder d(r.here(), payload);
   Coder coder(st.quantization, t.attribute_stride, major);
+  if (major >= 3 && st.batches_decoded > 0 && !coder.m.load(st.models))
+    return corrupt("the decode state holds no models for this batch to continue");
   SplitData sd;
-  if (!st.failed.empty()) return corrupt("an earlier batch failed (" + st.failed + "); decode again from the base");
   // Splits are checked one by one before they touch the topology; a batch that fails half way
   // leaves pm as it was (its tables are cut back to their sizes before the batch) and the state
   // marked failed.
@@ -827,6 +877,8 @@ Status decode_batch(const uint8_t* data, size_t size, DecodeState& st, const Dec
   // trusts (and would catch a decoder that let one through)
   if (Status v = core::verify_splits(pm); !v.is_ok()) return fail(corrupt("batch decodes to an invalid split: " + v.message()));
   ++st.batches_decoded;
+  st.batch_major = int(major);
+  if (major >= 3) coder.m.save(st.models);
   return Status::ok();
 }
 

@@ -33,10 +33,11 @@ struct FieldBits {
 // the state after split `first`). When `max_bytes` > 0 the batch stops early once it reaches about
 // that size; returns the split it stopped at in `end`. `major` is the batch format version
 // written (an older one only to measure what a version gained: readers take every version from
-// kOldestReadMajor on).
+// kOldestReadMajor on). From version 3 on, `models` (when given) carries the adaptive models from
+// one batch to the next: empty before the first batch, where this batch left them after it.
 std::vector<uint8_t> encode_batch(const core::ProgressiveMesh& quantized, const Quantization& q, Topology& topology,
                                   size_t first, size_t last, size_t max_bytes, size_t& end, FieldBits* bits = nullptr,
-                                  int major = kFormatMajor);
+                                  int major = kFormatMajor, std::vector<uint16_t>* models = nullptr);
 
 // 64-bit FNV-1a of `bytes` as 16 hex digits (the manifest's content hashes and the ETags).
 std::string hash_hex(const std::vector<uint8_t>& bytes);

@@ -67,11 +67,12 @@ Result<Encoded> encode(const core::ProgressiveMesh& pm, const EncodeOptions& o) 
   cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
 
   json batches = json::array();
+  std::vector<uint16_t> models;  // version 3: each batch continues the models of the one before
   size_t first = 0, cut = 0;
   while (first < n) {
     while (cuts[cut] <= first) ++cut;
     size_t end = first;
-    std::vector<uint8_t> bytes = encode_batch(qpm, q, t, first, cuts[cut], o.batch_bytes, end);
+    std::vector<uint8_t> bytes = encode_batch(qpm, q, t, first, cuts[cut], o.batch_bytes, end, nullptr, kFormatMajor, &models);
     const size_t k = enc.batches.size();
     batches.push_back({{"index", k},
                        {"url", "batches/" + std::to_string(k)},

@@ -150,6 +150,8 @@ struct DecodeState {
   Quantization quantization;
   Topology topology;
   size_t batches_decoded = 0;
+  int batch_major = 0;           // the format version of the batches decoded so far
+  std::vector<uint16_t> models;  // from version 3: the batch models' probabilities where the last batch left them
   std::string failed;  // set when a batch failed half way: the state cannot take more batches
 };
 

@@ -385,6 +385,7 @@ class Topology {
     this.nmax = h.q.normal ? h.q.normal.max : 0;
     this.predict = false; // set per batch from its major version
     this.chart = false; // version 3: chart prediction (set per batch)
+    this.batches = 0; this.batchMajor = 0; this.models = null; // batches decoded; version 3 carries the models on
     this.chartRow = new Array(stride).fill(0);
     this.side = []; this.nextPos = []; this.prevPos = []; // fan sides (2.0)
     // split context
@@ -770,8 +771,10 @@ function decodeBatch(bytes, topo, rec) {
   if (payload !== r.end - r.p) throw corrupt(`batch is truncated or has trailing bytes (payload ${payload}, have ${r.end - r.p})`);
   if (count + topo.P > 2 ** 26) throw corrupt('batch split count exceeds the decoder\'s limits');
   if (count > 64 + payload * 64) throw corrupt('batch split count is implausible for its size');
+  // version 3 continues the models of the batch before, so the batches of a model share a version
+  if (topo.batches > 0 && major !== topo.batchMajor) throw corrupt(`batch format ${major} after batches of format ${topo.batchMajor}`);
   const d = new RangeDecoder(bytes, r.p, r.end);
-  const m = new Models(topo.stride);
+  const m = major >= 3 && topo.batches > 0 ? topo.models : new Models(topo.stride);
   topo.predict = major >= 2;
   topo.chart = major >= 3;
   const q = topo.h.q, stride = topo.stride, rg = topo.h.rowGrids, rd = topo.h.rowDims;
@@ -847,6 +850,9 @@ function decodeBatch(bytes, topo, rec) {
     topo.apply();
   }
   if (d.overrun > 4) throw fail('batch payload is truncated');
+  topo.batches++;
+  topo.batchMajor = major;
+  topo.models = m; // version 3: the next batch continues these models
   return count;
 }
 

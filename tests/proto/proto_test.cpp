@@ -313,6 +313,38 @@ TEST(ProtoRejects, BatchOutOfOrderOrForAnotherStateIsRefused) {
   EXPECT_EQ(proto::decode_batch(b.data(), b.size(), *st).code(), StatusCode::kCorrupt);
 }
 
+// From 3.0 a batch continues the adaptive models of the batch before (FORMAT.md 4), so a batch
+// of another version after it cannot be read with them: refused before it touches the state.
+TEST(ProtoRejects, ABatchOfAnotherVersionAfterTheFirstIsRefused) {
+  Golden g = golden_encoding();
+  ASSERT_GE(g.enc.batches.size(), 2u);
+  auto st = decode_all(g, 1);
+  ASSERT_TRUE(st.is_ok()) << st.status().to_string();
+  EXPECT_FALSE(st->models.empty()) << "the state keeps the models for the next batch";
+  std::vector<uint8_t> b = g.enc.batches[1];
+  b[4] = 2;  // a 2.0 batch after a 3.0 one
+  const size_t splits = st->pm.splits.size();
+  Status s = proto::decode_batch(b.data(), b.size(), *st);
+  EXPECT_EQ(s.code(), StatusCode::kCorrupt) << s.to_string();
+  EXPECT_NE(s.message().find("after batches of format 3"), std::string::npos) << s.message();
+  EXPECT_EQ(st->pm.splits.size(), splits);
+  EXPECT_TRUE(st->failed.empty()) << "a refused header leaves the state usable";
+  // and the real batch still decodes on that state
+  EXPECT_TRUE(proto::decode_batch(g.enc.batches[1].data(), g.enc.batches[1].size(), *st).is_ok());
+}
+
+// The models carried from batch to batch are part of the decode state: a state that lost them
+// (say, rebuilt from the splits alone) cannot read the next batch, and says so.
+TEST(ProtoRejects, AStateWithoutTheCarriedModelsRefusesTheNextBatch) {
+  Golden g = golden_encoding();
+  ASSERT_GE(g.enc.batches.size(), 2u);
+  auto st = decode_all(g, 1);
+  ASSERT_TRUE(st.is_ok());
+  st->models.clear();
+  Status s = proto::decode_batch(g.enc.batches[1].data(), g.enc.batches[1].size(), *st);
+  EXPECT_EQ(s.code(), StatusCode::kCorrupt) << s.to_string();
+}
+
 TEST(ProtoRejects, SplitVertexPastThePositionCountIsCaught) {
   Golden g = golden_encoding();
   size_t k = 0;
@@ -329,7 +361,7 @@ TEST(ProtoRejects, SplitVertexPastThePositionCountIsCaught) {
   e.finish();
   proto::ByteWriter w;
   w.raw(reinterpret_cast<const uint8_t*>("VNSB"), 4);
-  w.u8(1), w.u8(0), w.u16(0), w.u32(uint32_t(applied)), w.u32(1), w.u32(P), w.u32(uint32_t(st->topology.wedge_position.size())),
+  w.u8(uint8_t(proto::kFormatMajor)), w.u8(0), w.u16(0), w.u32(uint32_t(applied)), w.u32(1), w.u32(P), w.u32(uint32_t(st->topology.wedge_position.size())),
       w.u32(uint32_t(st->topology.corner_wedge.size() / 3)), w.u32(uint32_t(payload.size()));
   w.raw(payload.data(), payload.size());
   Status s = proto::decode_batch(w.bytes.data(), w.bytes.size(), *st);
