@@ -29,7 +29,8 @@ namespace {
 constexpr uint32_t kEscape = 63;
 // Normal prediction (version 2 on) needs max^2 exact in a double: the browser client computes it so.
 constexpr int kMaxPredictedNormalBits = 26;
-constexpr size_t kMaxPerSplit = 1u << 16;  // new wedges, triangles, moves, updates, extra corners
+constexpr size_t kMaxPerSplit = 1u << 16;
+constexpr uint32_t kNoPosition = 0xffffffffu;  // new wedges, triangles, moves, updates, extra corners
 
 // One split in the form both sides agree on (quantized, moved corners distinct).
 struct SplitData {
@@ -66,6 +67,12 @@ struct Models {
   std::vector<SintModel> attr;
   SintModel normal_predicted;  // version 2: the residual of the predicted normal component
   BitTree<6> tri_ref[3];
+  // version 3: a new triangle with one corner at s and one at t ("regular"): which slot has s,
+  // whether t follows it, then its wedges at s, t and elsewhere, each from its own list
+  uint16_t tri_regular = kProbInit;
+  BitTree<2> tri_slot;
+  uint16_t tri_orient[3];  // first triangle; later ones after a first that kept (1) or turned (2)
+  BitTree<6> tri_sref, tri_tref, tri_xref;
   uint16_t material_same = kProbInit, part_same = kProbInit;
   BitTree<6> move_ref, update_ref, corner_ref;
   uint16_t moved[8];
@@ -74,6 +81,7 @@ struct Models {
     for (auto& m : moved) m = uint16_t(kProbInit);
     for (auto& side : moved_side)
       for (auto& m : side) m = uint16_t(kProbInit);
+    for (auto& m : tri_orient) m = uint16_t(kProbInit);
   }
   // Every probability, in one fixed order: version 3 carries the models from a batch to the
   // next (DecodeState::models), and this is how they are kept in between.
@@ -103,6 +111,12 @@ struct Models {
     for (auto& p : moved) f(p);
     for (auto& side : moved_side)
       for (auto& p : side) f(p);
+    f(tri_regular);
+    tree(tri_slot);
+    for (auto& p : tri_orient) f(p);
+    tree(tri_sref);
+    tree(tri_tref);
+    tree(tri_xref);
   }
   void save(std::vector<uint16_t>& out) {
     out.clear();
@@ -469,6 +483,43 @@ struct Coder {
     }
     return chart_row.data();
   }
+  // Version 3 (FORMAT.md 4.3, "New triangle"): L split by the position of each entry (a new
+  // wedge's as coded): at s, at t, elsewhere.
+  std::vector<uint32_t> list_s, list_t, list_x, list_x2;
+  template <class PositionOf>
+  void build_tri_lists(uint32_t s, uint32_t tp, PositionOf position_of) {
+    list_s.clear(), list_t.clear(), list_x.clear();
+    for (uint32_t w : cx.cands) {
+      const uint32_t p = position_of(w);
+      (p == s ? list_s : p == tp ? list_t : list_x).push_back(w);
+    }
+  }
+  // list_x without the entries at position `skip` (the first triangle's third corner), in list_x2
+  template <class PositionOf>
+  const std::vector<uint32_t>& x_list(uint32_t skip, PositionOf position_of) {
+    list_x2.clear();
+    for (uint32_t w : list_x)
+      if (position_of(w) != skip) list_x2.push_back(w);
+    return list_x2;
+  }
+  static void encode_in(RangeEncoder& e, BitTree<6>& model, const std::vector<uint32_t>& list, uint32_t w, uint32_t n) {
+    auto it = std::find(list.begin(), list.end(), w);
+    const size_t i = size_t(it - list.begin());
+    if (it != list.end() && i < kEscape) {
+      model.encode(e, uint32_t(i));
+    } else {
+      model.encode(e, kEscape);
+      encode_uniform(e, w, n);
+    }
+  }
+  static bool decode_in(RangeDecoder& d, BitTree<6>& model, const std::vector<uint32_t>& list, uint32_t n, uint32_t& w) {
+    const uint32_t sym = model.decode(d);
+    if (sym == kEscape) return decode_uniform(d, n, w);
+    if (sym >= list.size()) return false;
+    w = list[sym];
+    return w < n;
+  }
+
   // The reference row of a new wedge at position `pos` whose reference is wedge w.
   const int32_t* new_wedge_ref(const Topology& t, const SplitData& sd, uint32_t w, uint32_t W, uint32_t pos) {
     if (w < W && pos == uint32_t(t.position.size()))
@@ -565,8 +616,31 @@ struct Coder {
     }
     sink(&FieldBits::connectivity);
     m.n_tris.encode(e, uint32_t(sd.tris.size()));
+    auto position_of = [&](uint32_t w) { return w < W ? t.wedge_position[w] : sd.wedge_pos[w - W]; };
+    if (major >= 3) build_tri_lists(sd.s, P, position_of);
+    int orient0 = -1;  // the first triangle's orientation bit, when it was regular
+    uint32_t x0 = kNoPosition;  // and the position of its third corner
     for (size_t i = 0; i < sd.tris.size(); ++i) {
-      for (int k = 0; k < 3; ++k) encode_ref(e, m.tri_ref[k], cx, sd.tris[i][size_t(k)], W + nw);
+      const auto& tri = sd.tris[i];
+      int ks = -1, kt = -1, ns = 0, ntt = 0;
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t p = position_of(tri[size_t(k)]);
+        if (p == sd.s) ks = k, ++ns;
+        if (p == P) kt = k, ++ntt;
+      }
+      const bool regular = ns == 1 && ntt == 1;
+      if (major >= 3) e.bit(m.tri_regular, regular);
+      if (major >= 3 && regular) {
+        const int kx = 3 - ks - kt, orient = kt == (ks + 1) % 3;
+        m.tri_slot.encode(e, uint32_t(ks));
+        e.bit(m.tri_orient[i == 0 || orient0 < 0 ? 0 : 1 + orient0], orient);
+        encode_in(e, m.tri_sref, list_s, tri[size_t(ks)], W + nw);
+        encode_in(e, m.tri_tref, list_t, tri[size_t(kt)], W + nw);
+        encode_in(e, m.tri_xref, i == 0 ? list_x : x_list(x0, position_of), tri[size_t(kx)], W + nw);
+        if (i == 0) orient0 = orient, x0 = position_of(tri[size_t(kx)]);
+      } else {
+        for (int k = 0; k < 3; ++k) encode_ref(e, m.tri_ref[k], cx, tri[size_t(k)], W + nw);
+      }
       uint32_t pmat = cx.corners.empty() ? 0 : t.triangle_material[cx.corners[0] / 3];
       uint32_t ppart = cx.corners.empty() ? 0 : t.triangle_part[cx.corners[0] / 3];
       e.bit(m.material_same, sd.tri_material[i] == pmat);
@@ -668,10 +742,27 @@ struct Coder {
     }
     uint32_t nt;
     if (!m.n_tris.decode(d, nt) || nt > kMaxPerSplit) return "new triangle count out of range";
+    auto position_of = [&](uint32_t w) { return w < W ? t.wedge_position[w] : sd.wedge_pos[w - W]; };
+    if (major >= 3) build_tri_lists(sd.s, P, position_of);
+    int orient0 = -1;
+    uint32_t x0 = kNoPosition;
     for (uint32_t i = 0; i < nt; ++i) {
       std::array<uint32_t, 3> tri;
-      for (int k = 0; k < 3; ++k)
-        if (!decode_ref(d, m.tri_ref[k], cx, W + nw, tri[size_t(k)])) return "triangle wedge out of range";
+      if (major >= 3 && d.bit(m.tri_regular)) {
+        const uint32_t ks = m.tri_slot.decode(d);
+        if (ks > 2) return "triangle slot out of range";
+        const int orient = d.bit(m.tri_orient[i == 0 || orient0 < 0 ? 0 : 1 + orient0]);
+        const uint32_t kt = (ks + (orient ? 1 : 2)) % 3, kx = 3 - ks - kt;
+        if (!decode_in(d, m.tri_sref, list_s, W + nw, tri[ks]) || !decode_in(d, m.tri_tref, list_t, W + nw, tri[kt]) ||
+            !decode_in(d, m.tri_xref, i == 0 ? list_x : x_list(x0, position_of), W + nw, tri[kx]))
+          return "triangle wedge out of range";
+        const uint32_t ps = position_of(tri[ks]), pt = position_of(tri[kt]), px = position_of(tri[kx]);
+        if (ps != sd.s || pt != P || px == sd.s || px == P) return "a regular triangle's wedges are not at s, t and a third place";
+        if (i == 0) orient0 = orient, x0 = px;
+      } else {
+        for (int k = 0; k < 3; ++k)
+          if (!decode_ref(d, m.tri_ref[k], cx, W + nw, tri[size_t(k)])) return "triangle wedge out of range";
+      }
       uint32_t pmat = cx.corners.empty() ? 0 : t.triangle_material[cx.corners[0] / 3];
       uint32_t ppart = cx.corners.empty() ? 0 : t.triangle_part[cx.corners[0] / 3];
       uint32_t mat = pmat, part = ppart;

@@ -168,6 +168,11 @@ class RangeDecoder {
     }
     return v;
   }
+  tree2(p) { // Tree(2): p has 4 entries
+    let m = 1;
+    for (let i = 0; i < 2; i++) m = (m << 1) | this.bit(p, m);
+    return m - 4;
+  }
   tree(p) { // Tree(6): p has 64 entries
     let m = 1;
     for (let i = 0; i < 6; i++) m = (m << 1) | this.bit(p, m);
@@ -217,6 +222,13 @@ class Models {
     this.attr = [];
     for (let k = 0; k < stride; k++) this.attr.push(uintModel());
     this.triRef = [probs(64), probs(64), probs(64)];
+    // 3.0: regular new triangles (one corner at s, one at t)
+    this.triRegular = probs(1);
+    this.triSlot = probs(4);
+    this.triOrient = probs(3);
+    this.triSRef = probs(64);
+    this.triTRef = probs(64);
+    this.triXRef = probs(64);
     this.moveRef = probs(64);
     this.updateRef = probs(64);
     this.cornerRef = probs(64);
@@ -386,6 +398,7 @@ class Topology {
     this.predict = false; // set per batch from its major version
     this.chart = false; // version 3: chart prediction (set per batch)
     this.batches = 0; this.batchMajor = 0; this.models = null; // batches decoded; version 3 carries the models on
+    this.listS = []; this.listT = []; this.listX = []; this.listX2 = []; // 3.0: L by position (new triangles)
     this.chartRow = new Array(stride).fill(0);
     this.side = []; this.nextPos = []; this.prevPos = []; // fan sides (2.0)
     // split context
@@ -632,11 +645,45 @@ class Topology {
     const nt = d.uint(m.nTris);
     if (nt < 0 || nt > MAX_PER_SPLIT) return 'new triangle count out of range';
     const C = this.corners;
+    const posOf = (w) => (w < W ? this.wedgePos[w] : sd.wedgePos[w - W]);
+    // 3.0 (FORMAT.md 4.3 "New triangle"): L split by position: at s, at t, elsewhere
+    const ls = this.listS, lt = this.listT, lx = this.listX;
+    if (this.chart) {
+      ls.length = 0; lt.length = 0; lx.length = 0;
+      for (let i = 0; i < cands.length; i++) {
+        const w = cands[i], p = posOf(w);
+        (p === s ? ls : p === P ? lt : lx).push(w);
+      }
+    }
+    const inList = (model, list) => {
+      const sym = d.tree(model);
+      if (sym === ESCAPE) return d.uniform(W + nw);
+      if (sym >= list.length) return -1;
+      return list[sym];
+    };
+    let orient0 = -1, x0 = -1;
     for (let i = 0; i < nt; i++) {
-      for (let k = 0; k < 3; k++) {
-        const w = this.ref(d, m.triRef[k], W + nw);
-        if (w < 0) return 'triangle wedge out of range';
-        sd.tris.push(w);
+      if (this.chart && d.bit(m.triRegular, 0)) {
+        const ks = d.tree2(m.triSlot);
+        if (ks > 2) return 'triangle slot out of range';
+        const orient = d.bit(m.triOrient, i === 0 || orient0 < 0 ? 0 : 1 + orient0);
+        const kt = (ks + (orient ? 1 : 2)) % 3, kx = 3 - ks - kt;
+        let xl = lx;
+        if (i > 0) { xl = this.listX2; xl.length = 0; for (let j = 0; j < lx.length; j++) if (posOf(lx[j]) !== x0) xl.push(lx[j]); }
+        const ws = inList(m.triSRef, ls), wt = ws < 0 ? -1 : inList(m.triTRef, lt), wx = wt < 0 ? -1 : inList(m.triXRef, xl);
+        if (ws < 0 || wt < 0 || wx < 0) return 'triangle wedge out of range';
+        const px = posOf(wx);
+        if (posOf(ws) !== s || posOf(wt) !== P || px === s || px === P) return 'a regular triangle\'s wedges are not at s, t and a third place';
+        const at = sd.tris.length;
+        sd.tris.push(0, 0, 0);
+        sd.tris[at + ks] = ws; sd.tris[at + kt] = wt; sd.tris[at + kx] = wx;
+        if (i === 0) { orient0 = orient; x0 = px; }
+      } else {
+        for (let k = 0; k < 3; k++) {
+          const w = this.ref(d, m.triRef[k], W + nw);
+          if (w < 0) return 'triangle wedge out of range';
+          sd.tris.push(w);
+        }
       }
       const pmat = C.length ? this.triMat[(C[0] / 3) | 0] : 0;
       const ppart = C.length ? this.triPart[(C[0] / 3) | 0] : 0;

@@ -107,10 +107,11 @@ TEST(Proto, DecodedBatchesRebuildEveryPrefixExactlyAsCoreDoesOnTheQuantizedRecor
 }
 
 // Version 3 carries a new wedge's or an updated wedge's row through the affine map of a
-// triangle at s (FORMAT.md 4.3, "Chart prediction"). The grid's UVs and normals are affine in
-// its positions, so there the attributes cost a fraction of what 2.0 spends; on every model the
-// attribute bits go down.
-TEST(Proto, ChartPredictionCodesAttributeRowsInFewerBitsThanVersion2) {
+// triangle at s (FORMAT.md 4.3, "Chart prediction"), and codes a new triangle by where s sits,
+// its winding and one wedge from each list by position ("New triangle"). The grid's UVs and
+// normals are affine in its positions, so there the attributes cost a fraction of what 2.0
+// spends; on every model the attribute and the connectivity bits go down.
+TEST(Proto, Version3CodesAttributesAndNewTrianglesInFewerBitsThanVersion2) {
   for (auto& [name, a] : inputs(true)) {
     SCOPED_TRACE(name);
     core::ProgressiveMesh pm = build(a);
@@ -120,9 +121,11 @@ TEST(Proto, ChartPredictionCodesAttributeRowsInFewerBitsThanVersion2) {
     proto::BatchStats v2 = proto::measure_batches(enc->quantized, enc->quantization, 2);
     proto::BatchStats v3 = proto::measure_batches(enc->quantized, enc->quantization, 3);
     ASSERT_GT(v3.splits, 0u);
-    std::printf("%-60s attribute bits per split: 2.0 %.1f, 3.0 %.1f\n", name.c_str(), v2.bits_attributes / double(v2.splits),
-                v3.bits_attributes / double(v3.splits));
+    std::printf("%-60s bits per split, attributes: 2.0 %.1f, 3.0 %.1f; connectivity: 2.0 %.1f, 3.0 %.1f\n", name.c_str(),
+                v2.bits_attributes / double(v2.splits), v3.bits_attributes / double(v3.splits),
+                v2.bits_connectivity / double(v2.splits), v3.bits_connectivity / double(v3.splits));
     EXPECT_LT(v3.bits_attributes, v2.bits_attributes);
+    EXPECT_LT(v3.bits_connectivity, v2.bits_connectivity);
     EXPECT_LT(v3.bits_total, v2.bits_total);
     if (name == "grid") {
       EXPECT_LT(v3.bits_attributes, 0.5 * v2.bits_attributes);
