@@ -486,13 +486,30 @@ struct Coder {
   // Version 3 (FORMAT.md 4.3, "New triangle"): L split by the position of each entry (a new
   // wedge's as coded): at s, at t, elsewhere.
   std::vector<uint32_t> list_s, list_t, list_x, list_x2;
+  // Lx is ordered by how far each entry's position is, in angle, from the plane through the
+  // middle of s'-t' at right angles to it, where the two triangles' third corners usually lie:
+  // key = (d . e)^2 / (d . d) with e = T' - S', d = 2 xyz - S' - T' (0 when d = 0), ascending, L's
+  // order on equal keys. Double arithmetic as FORMAT.md spells it.
+  std::vector<std::pair<double, uint32_t>> keyed;
   template <class PositionOf>
-  void build_tri_lists(uint32_t s, uint32_t tp, PositionOf position_of) {
+  void build_tri_lists(const Topology& t, const SplitData& sd, uint32_t tp, PositionOf position_of) {
     list_s.clear(), list_t.clear(), list_x.clear();
     for (uint32_t w : cx.cands) {
       const uint32_t p = position_of(w);
-      (p == s ? list_s : p == tp ? list_t : list_x).push_back(w);
+      (p == sd.s ? list_s : p == tp ? list_t : list_x).push_back(w);
     }
+    double e[3];
+    for (size_t k = 0; k < 3; ++k) e[k] = double(sd.qt[k]) - double(sd.qs[k]);
+    keyed.clear();
+    for (uint32_t w : list_x) {
+      const auto& x = t.position[position_of(w)];
+      double d[3];
+      for (size_t k = 0; k < 3; ++k) d[k] = 2.0 * double(x[k]) - double(sd.qs[k]) - double(sd.qt[k]);
+      const double de = d[0] * e[0] + d[1] * e[1] + d[2] * e[2], dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+      keyed.push_back({dd > 0 ? de * de / dd : 0.0, w});
+    }
+    std::stable_sort(keyed.begin(), keyed.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (size_t i = 0; i < keyed.size(); ++i) list_x[i] = keyed[i].second;
   }
   // list_x without the entries at position `skip` (the first triangle's third corner), in list_x2
   template <class PositionOf>
@@ -617,7 +634,7 @@ struct Coder {
     sink(&FieldBits::connectivity);
     m.n_tris.encode(e, uint32_t(sd.tris.size()));
     auto position_of = [&](uint32_t w) { return w < W ? t.wedge_position[w] : sd.wedge_pos[w - W]; };
-    if (major >= 3) build_tri_lists(sd.s, P, position_of);
+    if (major >= 3) build_tri_lists(t, sd, P, position_of);
     int orient0 = -1;  // the first triangle's orientation bit, when it was regular
     uint32_t x0 = kNoPosition;  // and the position of its third corner
     for (size_t i = 0; i < sd.tris.size(); ++i) {
@@ -743,7 +760,7 @@ struct Coder {
     uint32_t nt;
     if (!m.n_tris.decode(d, nt) || nt > kMaxPerSplit) return "new triangle count out of range";
     auto position_of = [&](uint32_t w) { return w < W ? t.wedge_position[w] : sd.wedge_pos[w - W]; };
-    if (major >= 3) build_tri_lists(sd.s, P, position_of);
+    if (major >= 3) build_tri_lists(t, sd, P, position_of);
     int orient0 = -1;
     uint32_t x0 = kNoPosition;
     for (uint32_t i = 0; i < nt; ++i) {
