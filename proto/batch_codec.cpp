@@ -508,7 +508,13 @@ struct Coder {
       const double de = d[0] * e[0] + d[1] * e[1] + d[2] * e[2], dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
       keyed.push_back({dd > 0 ? de * de / dd : 0.0, w});
     }
-    std::stable_sort(keyed.begin(), keyed.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    // insertion sort: stable, in place, and the lists are a fan's worth
+    for (size_t i = 1; i < keyed.size(); ++i) {
+      const auto x = keyed[i];
+      size_t j = i;
+      for (; j > 0 && x.first < keyed[j - 1].first; --j) keyed[j] = keyed[j - 1];
+      keyed[j] = x;
+    }
     for (size_t i = 0; i < keyed.size(); ++i) list_x[i] = keyed[i].second;
   }
   // list_x without the entries at position `skip` (the first triangle's third corner), in list_x2

@@ -398,7 +398,7 @@ class Topology {
     this.predict = false; // set per batch from its major version
     this.chart = false; // version 3: chart prediction (set per batch)
     this.batches = 0; this.batchMajor = 0; this.models = null; // batches decoded; version 3 carries the models on
-    this.listS = []; this.listT = []; this.listX = []; this.listX2 = []; this.keyed = []; // 3.0: L by position (new triangles)
+    this.listS = []; this.listT = []; this.listX = []; this.listX2 = []; this.keys = []; // 3.0: L by position (new triangles)
     this.chartRow = new Array(stride).fill(0);
     this.side = []; this.nextPos = []; this.prevPos = []; // fan sides (2.0)
     // split context
@@ -658,16 +658,17 @@ class Topology {
       // through the middle of s'-t' at right angles to it (a stable sort: L's order on ties)
       const qs = sd.qs, qt = sd.qt, pos = this.pos;
       const e0 = qt[0] - qs[0], e1 = qt[1] - qs[1], e2 = qt[2] - qs[2];
-      const keyed = this.keyed;
-      keyed.length = 0;
-      for (let i = 0; i < lx.length; i++) {
-        const x = posOf(lx[i]) * 3;
+      const keys = this.keys;
+      keys.length = lx.length;
+      for (let i = 0; i < lx.length; i++) { // keys computed, then an insertion sort (stable)
+        const w = lx[i], x = posOf(w) * 3;
         const d0 = 2 * pos[x] - qs[0] - qt[0], d1 = 2 * pos[x + 1] - qs[1] - qt[1], d2 = 2 * pos[x + 2] - qs[2] - qt[2];
         const de = d0 * e0 + d1 * e1 + d2 * e2, dd = d0 * d0 + d1 * d1 + d2 * d2;
-        keyed.push({ k: dd > 0 ? (de * de) / dd : 0, w: lx[i] });
+        const k = dd > 0 ? (de * de) / dd : 0;
+        let j = i;
+        for (; j > 0 && k < keys[j - 1]; j--) { keys[j] = keys[j - 1]; lx[j] = lx[j - 1]; }
+        keys[j] = k; lx[j] = w;
       }
-      keyed.sort((a, b) => (a.k < b.k ? -1 : a.k > b.k ? 1 : 0));
-      for (let i = 0; i < keyed.length; i++) lx[i] = keyed[i].w;
     }
     const inList = (model, list) => {
       const sym = d.tree(model);
