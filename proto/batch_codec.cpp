@@ -61,6 +61,7 @@ struct SplitData {
 struct Models {
   UintModel error_delta;
   SintModel dpos_s[3], dpos_t[3];
+  uint16_t s_stays = kProbInit;  // version 3: s keeps its place (no move coded)
   UintModel n_wedges, n_tris, n_moves, n_updates, n_extra;
   uint16_t wedge_at_t = kProbInit;
   BitTree<6> attr_ref;
@@ -111,6 +112,7 @@ struct Models {
     for (auto& p : moved) f(p);
     for (auto& side : moved_side)
       for (auto& p : side) f(p);
+    f(s_stays);
     f(tri_regular);
     tree(tri_slot);
     for (auto& p : tri_orient) f(p);
@@ -608,7 +610,10 @@ struct Coder {
     sink(&FieldBits::error);
     m.error_delta.encode(e, uint32_t(sd.error_code - t.error_code));
     sink(&FieldBits::geometry);
-    for (int d = 0; d < 3; ++d) m.dpos_s[d].encode(e, sd.qs[size_t(d)] - t.position[sd.s][size_t(d)]);
+    const bool stays = sd.qs == t.position[sd.s];  // a collapse onto s (seams, borders)
+    if (major >= 3) e.bit(m.s_stays, stays);
+    if (major < 3 || !stays)
+      for (int d = 0; d < 3; ++d) m.dpos_s[d].encode(e, sd.qs[size_t(d)] - t.position[sd.s][size_t(d)]);
     // t predicted by reflecting s's new place through its old one: the collapse placed the
     // merged vertex near the edge's midpoint, so t ~ 2 * old - s
     for (int d = 0; d < 3; ++d) m.dpos_t[d].encode(e, sd.qt[size_t(d)] - predict_t(t.position[sd.s][size_t(d)], sd.qs[size_t(d)]));
@@ -733,7 +738,9 @@ struct Coder {
       return "error code out of range";
     sd.error_code = t.error_code + int32_t(v);
     const int64_t maxp = q.position.max_q();
-    for (int k = 0; k < 2; ++k)
+    const bool stays = major >= 3 && d.bit(m.s_stays);
+    if (stays) sd.qs = t.position[sd.s];
+    for (int k = stays ? 1 : 0; k < 2; ++k)
       for (int dd = 0; dd < 3; ++dd) {
         int32_t delta;
         if (!(k ? m.dpos_t[dd] : m.dpos_s[dd]).decode(d, delta)) return "position delta out of range";

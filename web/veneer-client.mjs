@@ -211,6 +211,7 @@ class Models {
     this.error = uintModel();
     this.ds = [uintModel(), uintModel(), uintModel()];
     this.dt = [uintModel(), uintModel(), uintModel()];
+    this.sStays = probs(1); // 3.0
     this.nWedges = uintModel();
     this.nTris = uintModel();
     this.nMoves = uintModel();
@@ -607,7 +608,9 @@ class Topology {
     if (de < 0 || de > ERROR_CODE_ZERO || this.errorCode + de > ERROR_CODE_ZERO) return 'error code out of range';
     sd.error = this.errorCode + de;
     const maxp = this.h.q.position.max;
-    for (let k = 0; k < 2; k++)
+    const stays = this.chart && d.bit(m.sStays, 0) === 1; // 3.0: s keeps its place
+    if (stays) for (let dd = 0; dd < 3; dd++) sd.qs[dd] = this.pos[s * 3 + dd];
+    for (let k = stays ? 1 : 0; k < 2; k++)
       for (let dd = 0; dd < 3; dd++) {
         const delta = d.sint(k ? m.dt[dd] : m.ds[dd]);
         if (Number.isNaN(delta)) return 'position delta out of range';
