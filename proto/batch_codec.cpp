@@ -153,8 +153,12 @@ struct Context {
       slot.resize(mark.size(), 0);
     }
     corners.clear();
-    for (uint32_t c = t.position_first[s]; c != Topology::kNoCorner; c = t.corner_next[c]) corners.push_back(c);
-    std::sort(corners.begin(), corners.end());
+    for (uint32_t c = t.position_first[s]; c != Topology::kNoCorner; c = t.corner_next[c]) {
+      size_t j = corners.size();  // insertion sort: a position has a handful of corners
+      corners.push_back(c);
+      for (; j > 0 && corners[j - 1] > c; --j) corners[j] = corners[j - 1];
+      corners[j] = c;
+    }
     cands.clear();
     for (uint32_t j = 0; j < new_count; ++j) add(first_new + j);
     for (uint32_t c : corners) add(t.corner_wedge[c]);
@@ -473,6 +477,7 @@ struct Coder {
       if (found && !(pen < best_pen)) continue;
       found = true;
       best_pen = pen, al = a1, be = b1, wa = xa, wb = xb;
+      if (pen == 0) break;  // no later corner can do better (the first wins ties)
     }
     if (!found) return nullptr;
     const int32_t* us = &t.wedge_attributes[size_t(w) * stride];

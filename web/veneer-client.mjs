@@ -586,6 +586,7 @@ class Topology {
       if (found && !(pen < bestPen)) continue;
       found = true;
       bestPen = pen; al = a1; be = b1; wa = xa; wb = xb;
+      if (pen === 0) break; // no later corner can do better (the first wins ties)
     }
     if (!found) return null;
     const A = this.wedgeAttr, out = this.chartRow, us = w * stride, ua = wa * stride, ub = wb * stride;
