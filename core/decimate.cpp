@@ -1390,8 +1390,11 @@ Status Decimator::run(DecimateResult* out) {
         // other vertex's seam edges, position or quadric changed
         push_edges_of(c.seam_next, st);
       }
-      // a closed mesh has 1.5 edges per face, so most of a queue twice that size is superseded
-      if ((steps & 1023) == 0 && heap_.size() > 3 * faces_ + 4096) compact_heap();
+      // a closed mesh has 1.5 edges per face: past two entries per face, a quarter of the queue or
+      // more is superseded, and dropping those in one pass costs less than popping them one by
+      // one (at three per face: 1.8% more instructions on SheenChair at 20%; the furniture set's
+      // results are the same but for the order of equal costs, bookshelf 10%: 0.927 -> 0.928 RMS)
+      if ((steps & 1023) == 0 && heap_.size() > 2 * faces_ + 4096) compact_heap();
       if ((++steps & 1023) == 0 && opt_.progress) {
         if (!opt_.progress(total ? double(nt - faces_) / double(total) : 1.0)) {
           out->stop = StopReason::kCancelled;
