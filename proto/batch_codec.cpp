@@ -32,6 +32,22 @@ constexpr int kMaxPredictedNormalBits = 26;
 constexpr size_t kMaxPerSplit = 1u << 16;
 constexpr uint32_t kNoPosition = 0xffffffffu;  // new wedges, triangles, moves, updates, extra corners
 
+// A stable sort: by insertion for the handful of entries a fan usually has (no allocation), by
+// std::stable_sort past that, so that a vertex of very high valence costs n log n, not n^2.
+template <class T, class Less>
+void sort_small(std::vector<T>& v, Less less) {
+  if (v.size() > 32) {
+    std::stable_sort(v.begin(), v.end(), less);
+    return;
+  }
+  for (size_t i = 1; i < v.size(); ++i) {
+    const T x = v[i];
+    size_t j = i;
+    for (; j > 0 && less(x, v[j - 1]); --j) v[j] = v[j - 1];
+    v[j] = x;
+  }
+}
+
 // One split in the form both sides agree on (quantized, moved corners distinct).
 struct SplitData {
   uint32_t s = 0;
@@ -153,12 +169,8 @@ struct Context {
       slot.resize(mark.size(), 0);
     }
     corners.clear();
-    for (uint32_t c = t.position_first[s]; c != Topology::kNoCorner; c = t.corner_next[c]) {
-      size_t j = corners.size();  // insertion sort: a position has a handful of corners
-      corners.push_back(c);
-      for (; j > 0 && corners[j - 1] > c; --j) corners[j] = corners[j - 1];
-      corners[j] = c;
-    }
+    for (uint32_t c = t.position_first[s]; c != Topology::kNoCorner; c = t.corner_next[c]) corners.push_back(c);
+    sort_small(corners, [](uint32_t a, uint32_t b) { return a < b; });
     cands.clear();
     for (uint32_t j = 0; j < new_count; ++j) add(first_new + j);
     for (uint32_t c : corners) add(t.corner_wedge[c]);
@@ -515,13 +527,7 @@ struct Coder {
       const double de = d[0] * e[0] + d[1] * e[1] + d[2] * e[2], dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
       keyed.push_back({dd > 0 ? de * de / dd : 0.0, w});
     }
-    // insertion sort: stable, in place, and the lists are a fan's worth
-    for (size_t i = 1; i < keyed.size(); ++i) {
-      const auto x = keyed[i];
-      size_t j = i;
-      for (; j > 0 && x.first < keyed[j - 1].first; --j) keyed[j] = keyed[j - 1];
-      keyed[j] = x;
-    }
+    sort_small(keyed, [](const auto& a, const auto& b) { return a.first < b.first; });
     for (size_t i = 0; i < keyed.size(); ++i) list_x[i] = keyed[i].second;
   }
   // list_x without the entries at position `skip` (the first triangle's third corner), in list_x2

@@ -428,15 +428,21 @@ class Topology {
       this.markArr = grow(this.markArr, need + (need >> 1) + 16);
       this.slot = grow(this.slot, this.markArr.length);
     }
-    // C: the corners at s, ascending (insertion sort: a position has a handful)
+    // C: the corners at s, ascending (insertion sort for the handful a position usually has; a
+    // vertex of very high valence costs n log n, not n^2)
     const src = this.posCorners[s], C = this.corners;
     C.length = 0;
-    for (let i = 0; i < src.length; i++) {
-      const c = src[i];
-      let j = C.length;
-      C.push(c);
-      while (j > 0 && C[j - 1] > c) { C[j] = C[j - 1]; j--; }
-      C[j] = c;
+    if (src.length > 32) {
+      for (let i = 0; i < src.length; i++) C.push(src[i]);
+      C.sort((a, b) => a - b);
+    } else {
+      for (let i = 0; i < src.length; i++) {
+        const c = src[i];
+        let j = C.length;
+        C.push(c);
+        while (j > 0 && C[j - 1] > c) { C[j] = C[j - 1]; j--; }
+        C[j] = c;
+      }
     }
     this.cands.length = 0;
     for (let j = 0; j < nNew; j++) this.addCand(firstNew + j);
@@ -662,16 +668,22 @@ class Topology {
       // through the middle of s'-t' at right angles to it (a stable sort: L's order on ties)
       const qs = sd.qs, qt = sd.qt, pos = this.pos;
       const e0 = qt[0] - qs[0], e1 = qt[1] - qs[1], e2 = qt[2] - qs[2];
-      const keys = this.keys;
+      const keys = this.keys, big = lx.length > 32;
       keys.length = lx.length;
-      for (let i = 0; i < lx.length; i++) { // keys computed, then an insertion sort (stable)
+      const pairs = big ? [] : null;
+      for (let i = 0; i < lx.length; i++) { // keys computed, then a stable sort (by insertion when short)
         const w = lx[i], x = posOf(w) * 3;
         const d0 = 2 * pos[x] - qs[0] - qt[0], d1 = 2 * pos[x + 1] - qs[1] - qt[1], d2 = 2 * pos[x + 2] - qs[2] - qt[2];
         const de = d0 * e0 + d1 * e1 + d2 * e2, dd = d0 * d0 + d1 * d1 + d2 * d2;
         const k = dd > 0 ? (de * de) / dd : 0;
+        if (big) { pairs.push({ k, w }); continue; }
         let j = i;
         for (; j > 0 && k < keys[j - 1]; j--) { keys[j] = keys[j - 1]; lx[j] = lx[j - 1]; }
         keys[j] = k; lx[j] = w;
+      }
+      if (big) {
+        pairs.sort((a, b) => (a.k < b.k ? -1 : a.k > b.k ? 1 : 0)); // stable (ES2019)
+        for (let i = 0; i < pairs.length; i++) lx[i] = pairs[i].w;
       }
     }
     const inList = (model, list) => {

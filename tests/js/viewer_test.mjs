@@ -213,13 +213,16 @@ try {
 
   // ---- every format version's golden files (tests/data/golden): the browser client reads the
   // same bytes to the same buffers as the C++ reference, at the base, a middle level and the full
-  // level (a client must keep reading what a server stored under an older version)
+  // level (a client must keep reading what a server stored under an older version); the fan
+  // disk's (3.0) end with a split at a vertex of valence ~100, past the coders' short-list paths
   const goldenDir = path.resolve(path.dirname(new URL(import.meta.url).pathname), '../data/golden');
   const goldenFiles = {}; // URL path -> file
-  for (const version of ['v1.0', 'v2.0', 'v3.0']) {
+  const goldenSets = [['grid', 'v1.0'], ['grid', 'v2.0'], ['grid', 'v3.0'], ['fan', 'v3.0']];
+  for (const [set, v] of goldenSets) {
+    const version = `${set}-${v}`;
     const dir = path.join(out, `golden-${version}`);
     fs.mkdirSync(path.join(dir, 'batches'), { recursive: true });
-    const src = (suffix) => path.join(goldenDir, `grid-${version}.${suffix}`);
+    const src = (suffix) => path.join(goldenDir, `${version}.${suffix}`);
     fs.copyFileSync(src('base'), path.join(dir, 'base'));
     goldenFiles[`/__golden/${version}`] = src('manifest.json');
     goldenFiles[`/__golden/${version}/base`] = src('base');
@@ -229,7 +232,7 @@ try {
     }
     const total = readJson(src('manifest.json')).full.splits, ks = [0, Math.floor(total / 2), total];
     const ref = lodHash(lodHashTool, dir, ks);
-    if (version === 'v1.0') {
+    if (set === goldenSets[0][0] && v === goldenSets[0][1]) {
       await page.route('**/__golden/**', (route) => {
         const at = new URL(route.request().url()).pathname;
         // the grid's checker texture is not among the golden files; any PNG stands in (the

@@ -133,6 +133,35 @@ TEST(Proto, Version3CodesAttributesAndNewTrianglesInFewerBitsThanVersion2) {
   }
 }
 
+// A split at a vertex of valence ~100: the corner list C, the third-corner list and the chart's
+// loop run long (past the short-list paths of the coder), and still decode to core's buffers.
+TEST(Proto, ASplitAtAVertexOfHighValenceDecodesExactly) {
+  core::ProgressiveMesh pm = build(test::make_fan_disk(100));
+  auto enc = proto::encode(pm, {});
+  ASSERT_TRUE(enc.is_ok()) << enc.status().to_string();
+  const core::ProgressiveMesh& qpm = enc->quantized;
+  ASSERT_GT(qpm.splits.size(), 0u);
+  {  // the record does split a vertex with more than 64 corners (else this test tests nothing)
+    core::RenderMesh m = core::render_base(qpm);
+    size_t most = 0;
+    for (size_t k = 0; k < qpm.splits.size(); ++k) {
+      size_t corners = 0;
+      for (uint32_t w : m.indices) corners += m.wedge_position[w] == qpm.splits[k].vertex;
+      most = std::max(most, corners);
+      ASSERT_TRUE(core::refine(m, qpm, 1).is_ok());
+    }
+    EXPECT_GT(most, 64u);
+  }
+  auto st = proto::decode_base(enc->base.data(), enc->base.size());
+  ASSERT_TRUE(st.is_ok()) << st.status().to_string();
+  for (const auto& b : enc->batches) ASSERT_TRUE(proto::decode_batch(b.data(), b.size(), *st).is_ok());
+  core::RenderMesh reference = core::render_base(qpm), client = core::render_base(st->pm);
+  ASSERT_TRUE(core::refine(reference, qpm, qpm.splits.size()).is_ok());
+  ASSERT_TRUE(core::refine(client, st->pm, st->pm.splits.size()).is_ok());
+  EXPECT_TRUE(same_buffers(reference, client));
+  EXPECT_EQ(client.indices.size() / 3, test::make_fan_disk(100).mesh.triangle_count());
+}
+
 TEST(Proto, QuantizedFullLevelIsWithinHalfAStepOfTheInput) {
   Asset a = test::make_grid(12);
   core::ProgressiveMesh pm = build(a);
@@ -185,11 +214,13 @@ struct Golden {
   std::vector<std::vector<uint8_t>> files;  // base, then batches
 };
 
-Golden golden_encoding() {
-  core::ProgressiveMesh pm = build(test::make_grid(12));
+// "grid": the 12 x 12 grid (every version); "fan": make_fan_disk(100), a split at a vertex of
+// valence ~100 (from 3.0, whose coder sorts the lists of such a split another way than short ones)
+Golden golden_encoding(const std::string& set = "grid") {
+  core::ProgressiveMesh pm = build(set == "fan" ? test::make_fan_disk(100) : test::make_grid(12));
   proto::EncodeOptions eo;
   eo.batch_bytes = 512;
-  eo.model_id = "golden-grid";
+  eo.model_id = "golden-" + set;
   auto enc = proto::encode(pm, eo);
   EXPECT_TRUE(enc.is_ok());
   Golden g{std::move(enc).value(), {}};
@@ -201,8 +232,8 @@ Golden golden_encoding() {
 // The current version's files; older versions' files stay beside them and must keep decoding.
 const std::string kGoldenVersion = "v" + std::to_string(proto::kFormatMajor) + "." + std::to_string(proto::kFormatMinor);
 
-std::string golden_name(size_t i, const std::string& version = kGoldenVersion) {
-  return test::data_dir() + "/golden/grid-" + version + "." + (i == 0 ? std::string("base") : "batch" + std::to_string(i - 1));
+std::string golden_name(size_t i, const std::string& version = kGoldenVersion, const std::string& set = "grid") {
+  return test::data_dir() + "/golden/" + set + "-" + version + "." + (i == 0 ? std::string("base") : "batch" + std::to_string(i - 1));
 }
 
 // The format is frozen per version: the same input encodes to the same bytes. After a deliberate
@@ -210,26 +241,32 @@ std::string golden_name(size_t i, const std::string& version = kGoldenVersion) {
 // input is the decimator's record of the grid, so a change of the decimator's choices changes it
 // too: then the current version's files are rewritten without a bump, once the old ones still
 // decode to the grid (EveryVersionsGoldenFilesDecodeToTheGrid, run before rewriting).
-TEST(ProtoGolden, GridEncodesToTheCurrentVersionsGoldenBytes) {
-  Golden g = golden_encoding();
-  ASSERT_GE(g.files.size(), 3u) << "expected several batches at 512 bytes";
-  const std::string manifest_path = test::data_dir() + "/golden/grid-" + kGoldenVersion + ".manifest.json";
+void check_golden(const std::string& set, size_t min_files) {
+  Golden g = golden_encoding(set);
+  ASSERT_GE(g.files.size(), min_files) << "expected several batches at 512 bytes";
+  auto name = [&](size_t i) { return golden_name(i, kGoldenVersion, set); };
+  const std::string manifest_path = test::data_dir() + "/golden/" + set + "-" + kGoldenVersion + ".manifest.json";
   const std::string manifest_text = g.enc.manifest.dump(1);
   if (std::getenv("VENEER_UPDATE_GOLDEN")) {
-    for (size_t i = 0; i < g.files.size(); ++i) write_bytes(golden_name(i), g.files[i]);
-    for (size_t i = g.files.size(); test::exists(golden_name(i)); ++i) std::remove(golden_name(i).c_str());  // stale
+    for (size_t i = 0; i < g.files.size(); ++i) write_bytes(name(i), g.files[i]);
+    for (size_t i = g.files.size(); test::exists(name(i)); ++i) std::remove(name(i).c_str());  // stale
     write_bytes(manifest_path, {manifest_text.begin(), manifest_text.end()});
     GTEST_SKIP() << "golden files rewritten";
   }
   for (size_t i = 0; i < g.files.size(); ++i) {
-    std::vector<uint8_t> want = read_bytes(golden_name(i));
-    ASSERT_FALSE(want.empty()) << golden_name(i) << " missing: run with VENEER_UPDATE_GOLDEN=1 after a deliberate change";
-    EXPECT_TRUE(want == g.files[i]) << golden_name(i) << " differs from this build's encoding";
+    std::vector<uint8_t> want = read_bytes(name(i));
+    ASSERT_FALSE(want.empty()) << name(i) << " missing: run with VENEER_UPDATE_GOLDEN=1 after a deliberate change";
+    EXPECT_TRUE(want == g.files[i]) << name(i) << " differs from this build's encoding";
   }
-  EXPECT_FALSE(test::exists(golden_name(g.files.size()))) << "more golden batches than this build writes";
+  EXPECT_FALSE(test::exists(name(g.files.size()))) << "more golden batches than this build writes";
   std::vector<uint8_t> manifest = read_bytes(manifest_path);
   EXPECT_EQ(std::string(manifest.begin(), manifest.end()), manifest_text) << manifest_path;
 }
+
+TEST(ProtoGolden, GridEncodesToTheCurrentVersionsGoldenBytes) { check_golden("grid", 3); }
+
+// The browser test decodes these too: the long-list paths of both decoders agree.
+TEST(ProtoGolden, FanDiskEncodesToTheCurrentVersionsGoldenBytes) { check_golden("fan", 2); }
 
 // Every version's golden files decode to the grid with its +z normals (2.0 codes normals
 // differently from 1.0, 3.0 predicts attribute rows through the chart).

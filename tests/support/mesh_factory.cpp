@@ -176,6 +176,40 @@ core::Asset make_bumpy_grid(int n) {
   return a;
 }
 
+core::Asset make_fan_disk(int n) {
+  core::Asset a;
+  add_textured_material(a);
+  a.parts.push_back(core::Part{"disk", 0, 0, 0, nullptr});
+  core::Mesh& m = a.mesh;
+  m.uv.resize(1);
+  auto add = [&](float x, float y) {
+    m.positions.push_back({x, y, 0.f});
+    m.wedge_position.push_back(uint32_t(m.positions.size() - 1));
+    m.uv[0].push_back({0.5f + 0.5f * x, 0.5f - 0.5f * y});
+    m.normal.push_back({0, 0, 1});
+    return uint32_t(m.positions.size() - 1);
+  };
+  const uint32_t c = add(0, 0);
+  std::vector<uint32_t> rim;
+  for (int i = 0; i < n; ++i) {
+    const double a_i = 2 * M_PI * i / n;
+    rim.push_back(add(float(std::cos(a_i)), float(std::sin(a_i))));
+  }
+  // the extra vertex, inside triangle (c, rim 0, rim 1), close to c
+  const double a_mid = M_PI / n;
+  const uint32_t c2 = add(float(0.01 * std::cos(a_mid)), float(0.01 * std::sin(a_mid)));
+  auto tri = [&](uint32_t x, uint32_t y, uint32_t z) {
+    m.triangles.push_back({x, y, z});
+    m.triangle_material.push_back(0);
+    m.triangle_part.push_back(0);
+  };
+  tri(c, rim[0], c2);
+  tri(c2, rim[0], rim[1]);
+  tri(c, c2, rim[1]);
+  for (int i = 1; i < n; ++i) tri(c, rim[size_t(i)], rim[size_t((i + 1) % n)]);
+  return a;
+}
+
 std::vector<uint8_t> make_zip(const std::vector<std::pair<std::string, std::vector<uint8_t>>>& entries, bool use_deflate,
                               uint32_t claimed_size) {
   std::vector<uint8_t> out, cd;

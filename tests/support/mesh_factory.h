@@ -36,6 +36,12 @@ namespace veneer::test {
 // make_grid(n) bent into a bumpy surface, with a second material on every other strip.
 core::Asset make_bumpy_grid(int n);
 
+// A flat textured disk: n rim vertices fanned around one centre, with one extra vertex a hair
+// from the centre inside the first fan triangle. The decimator's first collapse is that tiny
+// edge, so the record's last split is at a vertex of valence about n (the wire format's long
+// lists).
+core::Asset make_fan_disk(int n);
+
 // A zip archive of (name, bytes) entries, deflated (or stored when deflate is false); for the
 // zip upload tests. `claimed_size`, when non-zero, overrides the uncompressed size written in
 // the headers (a lying archive).
