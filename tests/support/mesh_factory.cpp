@@ -75,12 +75,20 @@ core::Asset make_cube() {
   return a;
 }
 
-core::Asset make_grid(int n) {
+namespace {
+// The start of a flat textured procedural mesh: the checker material, one part, one UV set.
+core::Asset textured_sheet(const char* part) {
   core::Asset a;
   add_textured_material(a);
-  a.parts.push_back(core::Part{"grid", 0, 0, 0, nullptr});
+  a.parts.push_back(core::Part{part, 0, 0, 0, nullptr});
+  a.mesh.uv.resize(1);
+  return a;
+}
+}  // namespace
+
+core::Asset make_grid(int n) {
+  core::Asset a = textured_sheet("grid");
   core::Mesh& m = a.mesh;
-  m.uv.resize(1);
   for (int y = 0; y <= n; ++y)
     for (int x = 0; x <= n; ++x) {
       m.positions.push_back({float(x) / n, float(y) / n, 0.f});
@@ -177,11 +185,8 @@ core::Asset make_bumpy_grid(int n) {
 }
 
 core::Asset make_fan_disk(int n) {
-  core::Asset a;
-  add_textured_material(a);
-  a.parts.push_back(core::Part{"disk", 0, 0, 0, nullptr});
+  core::Asset a = textured_sheet("disk");
   core::Mesh& m = a.mesh;
-  m.uv.resize(1);
   auto add = [&](float x, float y) {
     m.positions.push_back({x, y, 0.f});
     m.wedge_position.push_back(uint32_t(m.positions.size() - 1));
