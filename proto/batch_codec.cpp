@@ -29,8 +29,8 @@ namespace {
 constexpr uint32_t kEscape = 63;
 // Normal prediction (version 2 on) needs max^2 exact in a double: the browser client computes it so.
 constexpr int kMaxPredictedNormalBits = 26;
-constexpr size_t kMaxPerSplit = 1u << 16;
-constexpr uint32_t kNoPosition = 0xffffffffu;  // new wedges, triangles, moves, updates, extra corners
+constexpr size_t kMaxPerSplit = 1u << 16;  // new wedges, triangles, moves, updates, extra corners
+constexpr uint32_t kNoPosition = 0xffffffffu;
 
 // A stable sort: by insertion for the handful of entries a fan usually has (no allocation), by
 // std::stable_sort past that, so that a vertex of very high valence costs n log n, not n^2.
@@ -387,6 +387,12 @@ void from_record(const core::ProgressiveMesh& pm, const Quantization& q, const T
 
 // ---- the split codec ----
 
+// The position of wedge w during a split (W wedges before it): an existing wedge's, or a new
+// wedge's as coded.
+auto positions_of(const Topology& t, const SplitData& sd, uint32_t W) {
+  return [&t, &sd, W](uint32_t w) { return w < W ? t.wedge_position[w] : sd.wedge_pos[w - W]; };
+}
+
 struct Coder {
   const Quantization& q;
   Models m;
@@ -655,7 +661,7 @@ struct Coder {
     }
     sink(&FieldBits::connectivity);
     m.n_tris.encode(e, uint32_t(sd.tris.size()));
-    auto position_of = [&](uint32_t w) { return w < W ? t.wedge_position[w] : sd.wedge_pos[w - W]; };
+    const auto position_of = positions_of(t, sd, W);
     if (major >= 3) build_tri_lists(t, sd, P, position_of);
     int orient0 = -1;  // the first triangle's orientation bit, when it was regular
     uint32_t x0 = kNoPosition;  // and the position of its third corner
@@ -734,7 +740,7 @@ struct Coder {
   // wedges' as coded).
   void predict_sides(const Topology& t, const SplitData& sd, uint32_t P, uint32_t W) {
     if (major < 2) return;
-    cx.predict_sides(t, sd.s, P, sd.tris, [&](uint32_t w) { return w < W ? t.wedge_position[w] : sd.wedge_pos[w - W]; });
+    cx.predict_sides(t, sd.s, P, sd.tris, positions_of(t, sd, W));
   }
 
   // Returns an empty string on success, else what is wrong.
@@ -783,7 +789,7 @@ struct Coder {
     }
     uint32_t nt;
     if (!m.n_tris.decode(d, nt) || nt > kMaxPerSplit) return "new triangle count out of range";
-    auto position_of = [&](uint32_t w) { return w < W ? t.wedge_position[w] : sd.wedge_pos[w - W]; };
+    const auto position_of = positions_of(t, sd, W);
     if (major >= 3) build_tri_lists(t, sd, P, position_of);
     int orient0 = -1;
     uint32_t x0 = kNoPosition;

@@ -33,8 +33,9 @@ struct FieldBits {
 // the state after split `first`). When `max_bytes` > 0 the batch stops early once it reaches about
 // that size; returns the split it stopped at in `end`. `major` is the batch format version
 // written (an older one only to measure what a version gained: readers take every version from
-// kOldestReadMajor on). From version 3 on, `models` (when given) carries the adaptive models from
-// one batch to the next: empty before the first batch, where this batch left them after it.
+// kOldestReadMajor on, so `major` must be one of those). From version 3 on, `models` (when given)
+// carries the adaptive models from one batch to the next: empty before the first batch of a
+// record, where this batch left them after it; only this function fills it, for one record.
 std::vector<uint8_t> encode_batch(const core::ProgressiveMesh& quantized, const Quantization& q, Topology& topology,
                                   size_t first, size_t last, size_t max_bytes, size_t& end, FieldBits* bits = nullptr,
                                   int major = kFormatMajor, std::vector<uint16_t>* models = nullptr);

@@ -107,7 +107,8 @@ struct BatchStats {
          bits_error = 0;
 };
 // Re-encodes `pm` (already quantized by `q`) and measures where the bits go.
-// `major`: the batch format version to measure (an older one shows what a version gained).
+// `major`: the batch format version to measure, kOldestReadMajor..kFormatMajor (an older one
+// shows what a version gained).
 BatchStats measure_batches(const core::ProgressiveMesh& quantized, const Quantization& q, int major = kFormatMajor);
 
 // ---- decoding ----
@@ -163,7 +164,9 @@ struct DecodeLimits {
 // Decodes base.vnb. Errors: kCorrupt, kUnsupportedVersion, kTooLarge.
 Result<DecodeState> decode_base(const uint8_t* data, size_t size, const DecodeLimits& limits = {});
 // Decodes one batch and appends its splits to state.pm. The batch must start at the split the
-// state has reached. Header errors leave the state as it was; an error inside the splits leaves
+// state has reached (else kInvalidInput), and carry the same major as the batches before it
+// (else kCorrupt: from 3.0 a batch continues their adaptive models, kept in state.models). Header
+// errors leave the state as it was; an error inside the splits (kCorrupt, kTooLarge) leaves
 // state.pm as it was and marks the state failed (decode again from the base).
 Status decode_batch(const uint8_t* data, size_t size, DecodeState& state, const DecodeLimits& limits = {});
 

@@ -397,7 +397,7 @@ class Topology {
     this.normalAt = h.q.normal && h.q.normal.bits <= MAX_PREDICTED_NORMAL_BITS ? 2 * h.uvSets : -1;
     this.nmax = h.q.normal ? h.q.normal.max : 0;
     this.predict = false; // set per batch from its major version
-    this.chart = false; // version 3: chart prediction (set per batch)
+    this.v3 = false; // version 3 (set per batch): chart prediction, s_stays, new triangles by position
     this.batches = 0; this.batchMajor = 0; this.models = null; // batches decoded; version 3 carries the models on
     this.listS = []; this.listT = []; this.listX = []; this.listX2 = []; this.keys = []; // 3.0: L by position (new triangles)
     this.chartRow = new Array(stride).fill(0);
@@ -567,7 +567,7 @@ class Topology {
   // The same double operations, in the same order, as the C++ coder. Returns this.chartRow, or
   // null when no triangle of C has w at s with a non-degenerate shape (or before version 3).
   chartPredict(s, w, to) {
-    if (!this.chart) return null;
+    if (!this.v3) return null;
     const C = this.corners, cw = this.cornerWedge, wp = this.wedgePos, pos = this.pos, stride = this.stride;
     const sx = pos[s * 3], sy = pos[s * 3 + 1], sz = pos[s * 3 + 2];
     const dx = to[0] - sx, dy = to[1] - sy, dz = to[2] - sz;
@@ -615,7 +615,7 @@ class Topology {
     if (de < 0 || de > ERROR_CODE_ZERO || this.errorCode + de > ERROR_CODE_ZERO) return 'error code out of range';
     sd.error = this.errorCode + de;
     const maxp = this.h.q.position.max;
-    const stays = this.chart && d.bit(m.sStays, 0) === 1; // 3.0: s keeps its place
+    const stays = this.v3 && d.bit(m.sStays, 0) === 1; // 3.0: s keeps its place
     if (stays) for (let dd = 0; dd < 3; dd++) sd.qs[dd] = this.pos[s * 3 + dd];
     for (let k = stays ? 1 : 0; k < 2; k++)
       for (let dd = 0; dd < 3; dd++) {
@@ -658,7 +658,7 @@ class Topology {
     const posOf = (w) => (w < W ? this.wedgePos[w] : sd.wedgePos[w - W]);
     // 3.0 (FORMAT.md 4.3 "New triangle"): L split by position: at s, at t, elsewhere
     const ls = this.listS, lt = this.listT, lx = this.listX;
-    if (this.chart) {
+    if (this.v3) {
       ls.length = 0; lt.length = 0; lx.length = 0;
       for (let i = 0; i < cands.length; i++) {
         const w = cands[i], p = posOf(w);
@@ -694,7 +694,7 @@ class Topology {
     };
     let orient0 = -1, x0 = -1;
     for (let i = 0; i < nt; i++) {
-      if (this.chart && d.bit(m.triRegular, 0)) {
+      if (this.v3 && d.bit(m.triRegular, 0)) {
         const ks = d.tree2(m.triSlot);
         if (ks > 2) return 'triangle slot out of range';
         const orient = d.bit(m.triOrient, i === 0 || orient0 < 0 ? 0 : 1 + orient0);
@@ -854,7 +854,7 @@ function decodeBatch(bytes, topo, rec) {
   const d = new RangeDecoder(bytes, r.p, r.end);
   const m = major >= 3 && topo.batches > 0 ? topo.models : new Models(topo.stride);
   topo.predict = major >= 2;
-  topo.chart = major >= 3;
+  topo.v3 = major >= 3;
   const q = topo.h.q, stride = topo.stride, rg = topo.h.rowGrids, rd = topo.h.rowDims;
   const mark = rec.mark();
   const fail = (msg) => {

@@ -70,7 +70,7 @@ int main(int argc, char** argv) {
                           "painted_wooden_stool/painted_wooden_stool_1k.gltf"})
       models.push_back(std::string(VENEER_SHARED_MODELS_DIR) + "/" + m);
   // "2.0 attr", "2.0 uncut" and "3.0 uncut": the same record coded as one batch by format 2.0
-  // (what 3.0's chart prediction saves) and by this version
+  // and by this version (what 3.0 saves, before the cuts)
   std::printf("%-26s %7s %7s %7s %8s %6s %6s %6s %6s %6s %6s %8s %9s %9s %9s %9s %6s %12s\n", "model", "faces", "splits",
               "base B", "batch B", "bits/s", "vert", "conn", "geom", "attr", "err", "2.0 attr", "2.0 uncut", "3.0 uncut",
               "stream B", "draco B", "ratio", "decode spl/s");

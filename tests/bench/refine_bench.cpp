@@ -37,8 +37,8 @@ int main(int argc, char** argv) {
     // cold: the first refine into fresh buffers (with the undo log written as it goes); warm:
     // refine again after coarsening, as a client zooming in and out does. One cold pass, then
     // one warm pass and its coarsen, per repetition: each rate is the best of the same number of
-    // passes, taken at the same moments of the machine
-    // "first": the process's first pass, into pages the kernel has not mapped yet
+    // passes, taken at the same moments of the machine. "first": the process's first pass, into
+    // pages the kernel has not mapped yet
     double best_cold = 1e30, best_refine = 1e30, best_coarsen = 1e30, first = 0;
     for (int rep = 0; rep < 16; ++rep) {
       core::RenderMesh m = core::render_base(*pm);
