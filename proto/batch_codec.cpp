@@ -504,7 +504,7 @@ struct Coder {
     for (size_t k = 0; k < stride; ++k) {
       double v = double(us[k]) + al * double(ua[k] - us[k]) + be * double(ub[k] - us[k]);
       v = std::min(std::max(v, 0.0), double(row_max[k]));
-      chart_row[k] = int32_t(std::floor(v + 0.5));
+      chart_row[k] = int32_t(v + 0.5);  // floor(v + 0.5): v + 0.5 > 0 here, where truncation is the floor
     }
     return chart_row.data();
   }

@@ -119,9 +119,9 @@ class RangeDecoder {
     uint32_t v = 0;
     while (n-- > 0) {
       range_ >>= 1;
-      uint32_t b = code_ >= range_ ? 1 : 0;
-      if (b) code_ -= range_;
-      v = (v << 1) | b;
+      const uint32_t one = 0u - uint32_t(code_ >= range_);  // raw bits are coin tosses: no branch on them
+      code_ -= range_ & one;
+      v = (v << 1) | (one & 1u);
       while (range_ < kTop) {
         range_ <<= 8;
         code_ = (code_ << 8) | next();

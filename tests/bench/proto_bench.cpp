@@ -3,8 +3,10 @@
 //   other attributes, error); the whole progressive stream (base + batches) against Draco
 //   single-rate (edgebreaker, speed 5) of the full mesh at the same quantization; and the
 //   client's decode + refine rate.
-//   usage: bench_proto [MODEL...]   (default: the shared furniture set)
+//   usage: bench_proto [--reps N] [MODEL...]   (default: 5 timed passes of the shared furniture set)
+#include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -61,7 +63,13 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 int main(int argc, char** argv) {
   std::vector<std::string> models;
-  for (int i = 1; i < argc; ++i) models.push_back(argv[i]);
+  int reps = 5;
+  for (int i = 1; i < argc; ++i) {
+    if (std::string(argv[i]) == "--reps" && i + 1 < argc)
+      reps = std::max(1, std::atoi(argv[++i]));
+    else
+      models.push_back(argv[i]);
+  }
   if (models.empty())
     for (const char* m : {"GlamVelvetSofa/glTF-Binary/GlamVelvetSofa.glb", "SheenChair/glTF/SheenChair.gltf",
                           "WickerChair/glTF-Binary/WickerChair.glb", "sofa_03/sofa_03_1k.gltf",
@@ -71,9 +79,9 @@ int main(int argc, char** argv) {
       models.push_back(std::string(VENEER_SHARED_MODELS_DIR) + "/" + m);
   // "2.0 attr", "2.0 uncut" and "3.0 uncut": the same record coded as one batch by format 2.0
   // and by this version (what 3.0 saves, before the cuts)
-  std::printf("%-26s %7s %7s %7s %8s %6s %6s %6s %6s %6s %6s %8s %9s %9s %9s %9s %6s %12s\n", "model", "faces", "splits",
+  std::printf("%-26s %7s %7s %7s %8s %6s %6s %6s %6s %6s %6s %8s %9s %9s %9s %9s %6s %8s %12s %12s %12s\n", "model", "faces", "splits",
               "base B", "batch B", "bits/s", "vert", "conn", "geom", "attr", "err", "2.0 attr", "2.0 uncut", "3.0 uncut",
-              "stream B", "draco B", "ratio", "decode spl/s");
+              "stream B", "draco B", "ratio", "base ms", "batch spl/s", "refine spl/s", "all spl/s");
   double sum_bits = 0, sum_ratio = 0, sum_v2 = 0, sum_v3 = 0;
   int n_models = 0;
   for (const std::string& path : models) {
@@ -100,23 +108,35 @@ int main(int argc, char** argv) {
     core::Asset full = core::level(enc->quantized, n);
     size_t single = draco_single_rate(full.mesh, eo);
     const size_t stream = enc->base.size() + batch_bytes;
-    double best = 1e30;
-    for (int rep = 0; rep < 3; ++rep) {
+    // the client's work, timed apart: the Draco base (and its render mesh), the batches' decode,
+    // and refine over what they added; each the best of `reps` passes
+    double best_base = 1e30, best_decode = 1e30, best_refine = 1e30, best_total = 1e30;
+    for (int rep = 0; rep < reps; ++rep) {
       auto t0 = std::chrono::steady_clock::now();
       auto st = proto::decode_base(enc->base.data(), enc->base.size());
       core::RenderMesh m = core::render_base(st->pm);
+      const double base_s = seconds_since(t0);
+      double decode_s = 0, refine_s = 0;
       for (const auto& b : enc->batches) {
+        auto t1 = std::chrono::steady_clock::now();
         if (!proto::decode_batch(b.data(), b.size(), *st).is_ok()) return 1;
+        auto t2 = std::chrono::steady_clock::now();
         if (!core::refine(m, st->pm, st->pm.splits.size() - m.splits_applied).is_ok()) return 1;
+        decode_s += std::chrono::duration<double>(t2 - t1).count();
+        refine_s += seconds_since(t2);
       }
-      best = std::min(best, seconds_since(t0));
+      best_total = std::min(best_total, seconds_since(t0));
+      best_base = std::min(best_base, base_s);
+      best_decode = std::min(best_decode, decode_s);
+      best_refine = std::min(best_refine, refine_s);
     }
     double bits = 8.0 * double(batch_bytes) / per;
     double ratio = single ? double(stream) / double(single) : 0;
-    std::printf("%-26s %7zu %7zu %7zu %8zu %6.1f %6.1f %6.1f %6.1f %6.1f %6.1f %8.1f %9.1f %9.1f %9zu %9zu %6.2f %12.0f\n",
+    std::printf("%-26s %7zu %7zu %7zu %8zu %6.1f %6.1f %6.1f %6.1f %6.1f %6.1f %8.1f %9.1f %9.1f %9zu %9zu %6.2f %8.2f %12.0f %12.0f %12.0f\n",
                 name.c_str(), a->mesh.triangle_count(), n, enc->base.size(), batch_bytes, bits, bs.bits_vertex / per,
                 bs.bits_connectivity / per, bs.bits_geometry / per, bs.bits_attributes / per, bs.bits_error / per,
-                v2.bits_attributes / per, v2.bits_total / per, bs.bits_total / per, stream, single, ratio, double(n) / best);
+                v2.bits_attributes / per, v2.bits_total / per, bs.bits_total / per, stream, single, ratio, 1e3 * best_base,
+                double(n) / best_decode, double(n) / best_refine, double(n) / best_total);
     sum_v2 += v2.bits_total / per;
     sum_v3 += bs.bits_total / per;
     sum_bits += bits;
