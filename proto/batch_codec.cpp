@@ -401,6 +401,8 @@ struct Coder {
   mutable std::vector<int32_t> scratch;  // a row's residuals
   std::vector<int64_t> row_max;          // the grid maximum of each row component
   int normal_at = -1;  // row offset of the normal when its largest component is predicted, else -1
+  size_t normals_begin;  // row offset of the normal (the row's stride when it has none)
+  FieldBits* fb = nullptr;  // where encode() counts the bits of each field, when measuring
   int64_t nmax = 0;
   std::vector<int32_t> chart_row, best_row;  // version 3: a chart prediction; the encoder's best
   // `major`: the batch format version being read or written (1 predicts neither a normal
@@ -408,6 +410,7 @@ struct Coder {
   uint32_t major;
   Coder(const Quantization& quant, size_t stride, uint32_t major_version)
       : q(quant), m(stride), scratch(stride), chart_row(stride), best_row(stride), major(major_version) {
+    normals_begin = q.normal.bits > 0 && stride >= 2 * q.uv.size() + 3 ? 2 * q.uv.size() : stride;
     for (size_t k = 0; k < stride; ++k) row_max.push_back(int64_t(max_attr(k)));
     if (major >= 2 && q.normal.bits >= 1 && q.normal.bits <= kMaxPredictedNormalBits && stride >= 2 * q.uv.size() + 3) {
       normal_at = int(2 * q.uv.size());
@@ -572,10 +575,15 @@ struct Coder {
   void encode_row(RangeEncoder& e, const int32_t* a, const int32_t* ref, size_t stride) {
     int32_t* res = scratch.data();
     const int j = residuals(a, ref, stride, res);
+    // the bench's table counts the normal components apart from the rest of the row
+    auto sink = [&](size_t k) {
+      if (fb) e.set_sink(k >= normals_begin && k < normals_begin + 3 ? &fb->normals : &fb->attributes);
+    };
     size_t n = 0;
     for (size_t k = 0; k < stride; ++k)
-      if (int(k) != j) m.attr[k].encode(e, res[n++]);
-    if (j >= 0) m.normal_predicted.encode(e, res[n]);
+      if (int(k) != j) sink(k), m.attr[k].encode(e, res[n++]);
+    if (j >= 0) sink(size_t(j)), m.normal_predicted.encode(e, res[n]);
+    if (fb) e.set_sink(&fb->attributes);
   }
   long row_cost(const int32_t* a, const int32_t* ref, size_t stride) const {
     int32_t* res = scratch.data();
@@ -615,7 +623,8 @@ struct Coder {
     return q.row_grid(k, &d).max_q();
   }
 
-  void encode(RangeEncoder& e, const Topology& t, const SplitData& sd, FieldBits* fb) {
+  void encode(RangeEncoder& e, const Topology& t, const SplitData& sd, FieldBits* bits) {
+    fb = bits;
     const size_t stride = t.attribute_stride;
     const uint32_t P = uint32_t(t.position.size()), W = uint32_t(t.wedge_position.size());
     const uint32_t F = uint32_t(t.corner_wedge.size() / 3);

@@ -160,7 +160,8 @@ BatchStats measure_batches(const core::ProgressiveMesh& qpm, const Quantization&
   s.bits_vertex = fb.vertex;
   s.bits_connectivity = fb.connectivity;
   s.bits_geometry = fb.geometry;
-  s.bits_attributes = fb.attributes;
+  s.bits_attributes = fb.attributes + fb.normals;
+  s.bits_normals = fb.normals;
   s.bits_error = fb.error;
   return s;
 }

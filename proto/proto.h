@@ -105,6 +105,7 @@ struct BatchStats {
   size_t splits = 0;
   double bits_total = 0, bits_vertex = 0, bits_connectivity = 0, bits_geometry = 0, bits_attributes = 0,
          bits_error = 0;
+  double bits_normals = 0;  // of bits_attributes, those of the normal components (the rest: UVs, colours)
 };
 // Re-encodes `pm` (already quantized by `q`) and measures where the bits go.
 // `major`: the batch format version to measure, kOldestReadMajor..kFormatMajor (an older one

@@ -2,7 +2,7 @@
 //   base bytes; bits per split overall and per field (vertex id, connectivity, geometry, UVs and
 //   other attributes, error); the whole progressive stream (base + batches) against Draco
 //   single-rate (edgebreaker, speed 5) of the full mesh at the same quantization; and the
-//   client's decode + refine rate.
+//   client's work timed apart: the base, the batches' decode, refine, and all of it.
 //   usage: bench_proto [--reps N] [MODEL...]   (default: 5 timed passes of the shared furniture set)
 #include <algorithm>
 #include <chrono>
@@ -79,10 +79,13 @@ int main(int argc, char** argv) {
       models.push_back(std::string(VENEER_SHARED_MODELS_DIR) + "/" + m);
   // "2.0 attr", "2.0 uncut" and "3.0 uncut": the same record coded as one batch by format 2.0
   // and by this version (what 3.0 saves, before the cuts)
-  std::printf("%-26s %7s %7s %7s %8s %6s %6s %6s %6s %6s %6s %8s %9s %9s %9s %9s %6s %8s %12s %12s %12s\n", "model", "faces", "splits",
-              "base B", "batch B", "bits/s", "vert", "conn", "geom", "attr", "err", "2.0 attr", "2.0 uncut", "3.0 uncut",
+  // "nrm": the part of "attr" that codes normals; "w/o nrm": bits/s less that part (the
+  // connectivity, geometry and UVs a mesh without normals would cost)
+  std::printf("%-26s %7s %7s %7s %8s %6s %7s %6s %6s %6s %6s %6s %6s %8s %9s %9s %9s %9s %6s %8s %12s %12s %12s\n", "model", "faces",
+              "splits", "base B", "batch B", "bits/s", "w/o nrm", "vert", "conn", "geom", "attr", "nrm", "err", "2.0 attr",
+              "2.0 uncut", "3.0 uncut",
               "stream B", "draco B", "ratio", "base ms", "batch spl/s", "refine spl/s", "all spl/s");
-  double sum_bits = 0, sum_ratio = 0, sum_v2 = 0, sum_v3 = 0;
+  double sum_bits = 0, sum_ratio = 0, sum_v2 = 0, sum_v3 = 0, sum_no_normals = 0;
   int n_models = 0;
   for (const std::string& path : models) {
     std::string name = path.substr(path.find_last_of('/') + 1);
@@ -132,20 +135,24 @@ int main(int argc, char** argv) {
     }
     double bits = 8.0 * double(batch_bytes) / per;
     double ratio = single ? double(stream) / double(single) : 0;
-    std::printf("%-26s %7zu %7zu %7zu %8zu %6.1f %6.1f %6.1f %6.1f %6.1f %6.1f %8.1f %9.1f %9.1f %9zu %9zu %6.2f %8.2f %12.0f %12.0f %12.0f\n",
-                name.c_str(), a->mesh.triangle_count(), n, enc->base.size(), batch_bytes, bits, bs.bits_vertex / per,
-                bs.bits_connectivity / per, bs.bits_geometry / per, bs.bits_attributes / per, bs.bits_error / per,
+    const double no_normals = bits - bs.bits_normals / per;
+    std::printf("%-26s %7zu %7zu %7zu %8zu %6.1f %7.1f %6.1f %6.1f %6.1f %6.1f %6.1f %6.1f %8.1f %9.1f %9.1f %9zu %9zu %6.2f %8.2f %12.0f %12.0f %12.0f\n",
+                name.c_str(), a->mesh.triangle_count(), n, enc->base.size(), batch_bytes, bits, no_normals, bs.bits_vertex / per,
+                bs.bits_connectivity / per, bs.bits_geometry / per, bs.bits_attributes / per, bs.bits_normals / per,
+                bs.bits_error / per,
                 v2.bits_attributes / per, v2.bits_total / per, bs.bits_total / per, stream, single, ratio, 1e3 * best_base,
                 double(n) / best_decode, double(n) / best_refine, double(n) / best_total);
     sum_v2 += v2.bits_total / per;
     sum_v3 += bs.bits_total / per;
     sum_bits += bits;
+    sum_no_normals += no_normals;
     sum_ratio += ratio;
     ++n_models;
   }
   if (n_models)
-    std::printf("mean over %d models: %.1f bits/split (target <= 48), stream / single-rate Draco %.2f (target <= 1.3); "
-                "uncut, format 2.0 %.1f and 3.0 %.1f bits/split\n",
-                n_models, sum_bits / n_models, sum_ratio / n_models, sum_v2 / n_models, sum_v3 / n_models);
+    std::printf("mean over %d models: %.1f bits/split (target <= 48; %.1f without the normals), stream / single-rate Draco "
+                "%.2f (target <= 1.3); uncut, format 2.0 %.1f and 3.0 %.1f bits/split\n",
+                n_models, sum_bits / n_models, sum_no_normals / n_models, sum_ratio / n_models, sum_v2 / n_models,
+                sum_v3 / n_models);
   return 0;
 }

@@ -480,5 +480,32 @@ TEST(FuzzRegressions, ManifestsWithMissingKeysAreRefusedNotReadPastTheirEnd) {
   EXPECT_TRUE(proto::asset_shell(m).is_ok());
 }
 
+// measure_batches counts the bits of each field apart (the bench's table): the fields add up to
+// the batch's bytes, and the normal components' share is part of the attributes, zero for a
+// mesh without normals.
+TEST(Proto, MeasuredFieldsAddUpAndCountTheNormalsApart) {
+  auto with = inputs(false);
+  Asset bare = test::make_grid(12);
+  bare.mesh.normal.clear();
+  with.push_back({"grid without normals", std::move(bare)});
+  for (auto& [name, a] : with) {
+    SCOPED_TRACE(name);
+    core::ProgressiveMesh pm = build(a);
+    auto enc = proto::encode(pm, proto::EncodeOptions{});
+    ASSERT_TRUE(enc.is_ok()) << enc.status().to_string();
+    proto::BatchStats bs = proto::measure_batches(enc->quantized, enc->quantization);
+    ASSERT_GT(bs.splits, 0u);
+    const double fields = bs.bits_vertex + bs.bits_connectivity + bs.bits_geometry + bs.bits_attributes + bs.bits_error;
+    // the fields are the models' estimate of each coded bit; the total is the bytes written,
+    // the batch header's 32 among them
+    EXPECT_NEAR(fields + 8 * 32, bs.bits_total, 0.01 * bs.bits_total + 64);
+    EXPECT_LE(bs.bits_normals, bs.bits_attributes);
+    if (a.mesh.has_normals())
+      EXPECT_GT(bs.bits_normals, 0);
+    else
+      EXPECT_EQ(bs.bits_normals, 0);
+  }
+}
+
 }  // namespace
 }  // namespace veneer
