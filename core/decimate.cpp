@@ -528,13 +528,14 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
 Candidate Decimator::evaluate(uint32_t a, uint32_t b, const Stage& st) const {
   bool on_seam = edge_on_seam(a, b);
   Rule ab = kRules[kind_[a]][kind_[b]][on_seam], ba = kRules[kind_[b]][kind_[a]][on_seam];
-  auto gate = [&](Rule r) { return (r == kOntoSeam && !st.onto_seam) || (r == kFree && !st.free) ? kForbidden : r; };
-  ab = gate(ab);
-  ba = gate(ba);
-  if (!st.last_resort && !late_.empty()) {
-    if (ab == kFree && late_[a]) ab = kForbidden;
-    if (ba == kFree && late_[b]) ba = kForbidden;
-  }
+  // the stage's gates; a part with few seams re-shapes them (kFree) in the last queue only
+  auto gate = [&](Rule r, uint32_t removed) {
+    if ((r == kOntoSeam && !st.onto_seam) || (r == kFree && !st.free)) return kForbidden;
+    if (r == kFree && !st.last_resort && !late_.empty() && late_[removed]) return kForbidden;
+    return r;
+  };
+  ab = gate(ab, a);
+  ba = gate(ba, b);
   Candidate best;
   if (ab == kGeneral) return evaluate_direction(a, b, ab, st);  // symmetric
   if (ab == kFree && ba != kForbidden && ba != kFree) {
@@ -547,6 +548,15 @@ Candidate Decimator::evaluate(uint32_t a, uint32_t b, const Stage& st) const {
   if (ba != kForbidden) {
     Candidate c = evaluate_direction(b, a, ba, st, best.cost, false);
     if (c.cost < best.cost) best = c;
+  }
+  if (!(best.cost < kInf) && ab == kAlongSeam && ba == kAlongSeam) {
+    // a seam edge that can slide neither way (both ends are seam junctions, or the seam bends
+    // too much) may re-shape the seam instead, as stage 4 does off the seam edges
+    if (gate(kFree, a) == kFree) best = evaluate_direction(a, b, kFree, st);
+    if (gate(kFree, b) == kFree) {
+      Candidate c = evaluate_direction(b, a, kFree, st, best.cost, false);
+      if (c.cost < best.cost) best = c;
+    }
   }
   return best;
 }

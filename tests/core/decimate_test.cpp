@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <set>
 
 #include "core/decimate.h"
 #include "core/io/import.h"
@@ -404,6 +405,73 @@ TEST(Decimate, TinyPartsAreNotDeleted) {
   EXPECT_EQ(tiny, 4u);
   EXPECT_GT(r.asset.mesh.triangle_count(), 4u);
 }
+
+// A torus whose every quad is its own UV island (a chain link in a chopped atlas): every vertex
+// is a junction of four seam edges, so no seam edge can slide along its seam either way. Stage 4
+// re-shapes those too, as it does seam vertices off the seam edges. Without that it stopped at 80
+// faces (checked), with it at 18: a torus takes at least 14.
+Asset chopped_torus(int rings, int segments) {
+  Asset a = test::make_grid(1);
+  core::Mesh& m = a.mesh;
+  m.positions.clear(), m.wedge_position.clear(), m.uv[0].clear(), m.normal.clear();
+  m.triangles.clear(), m.triangle_material.clear(), m.triangle_part.clear();
+  const double kPi = 3.14159265358979, R = 1.0, r = 0.3;
+  for (int i = 0; i < segments; ++i)
+    for (int j = 0; j < rings; ++j) {
+      const double u = 2 * kPi * i / segments, v = 2 * kPi * j / rings;
+      m.positions.push_back({float((R + r * std::cos(v)) * std::cos(u)), float((R + r * std::cos(v)) * std::sin(u)),
+                             float(r * std::sin(v))});
+    }
+  auto at = [&](int i, int j) { return uint32_t(((i + segments) % segments) * rings + (j + rings) % rings); };
+  const float cell = 1.0f / float(std::max(rings, segments) + 1);
+  for (int i = 0; i < segments; ++i)
+    for (int j = 0; j < rings; ++j) {
+      const uint32_t q[4] = {at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)};
+      const float du[4] = {0, 0.8f, 0.8f, 0}, dv[4] = {0, 0, 0.8f, 0.8f};
+      const uint32_t base = uint32_t(m.wedge_position.size());
+      for (int k = 0; k < 4; ++k) {
+        m.wedge_position.push_back(q[k]);
+        m.uv[0].push_back({cell * (float(i) + du[k]), cell * (float(j) + dv[k])});
+        const core::Vec3& p = m.positions[q[k]];
+        const double c = std::atan2(double(p[1]), double(p[0]));
+        const double nx = p[0] - R * std::cos(c), ny = p[1] - R * std::sin(c), nz = p[2];
+        const double l = std::sqrt(nx * nx + ny * ny + nz * nz);
+        m.normal.push_back({float(nx / l), float(ny / l), float(nz / l)});
+      }
+      m.triangles.push_back({base, base + 1, base + 2});
+      m.triangles.push_back({base, base + 2, base + 3});
+      for (int t = 0; t < 2; ++t) m.triangle_material.push_back(0), m.triangle_part.push_back(0);
+    }
+  return a;
+}
+
+TEST(Decimate, SeamEdgesThatCannotSlideReshapeInStageFour) {
+  Asset a = chopped_torus(12, 24);
+  ASSERT_EQ(a.mesh.triangle_count(), 576u);
+  auto r = run(a, 8, false);
+  EXPECT_EQ(r.stop, core::StopReason::kNoLegalCollapse);  // a torus cannot go that far
+  EXPECT_LT(r.asset.mesh.triangle_count(), 40u);
+  // still a torus: V - E + F = 0
+  std::set<std::pair<uint32_t, uint32_t>> edges;
+  std::set<uint32_t> vertices;
+  const core::Mesh& m = r.asset.mesh;
+  for (const core::Tri& t : m.triangles)
+    for (int k = 0; k < 3; ++k) {
+      uint32_t p = m.wedge_position[t[k]], q = m.wedge_position[t[(k + 1) % 3]];
+      vertices.insert(p);
+      edges.insert({std::min(p, q), std::max(p, q)});
+    }
+  EXPECT_EQ(long(vertices.size()) - long(edges.size()) + long(m.triangle_count()), 0);
+  // and no UV triangle flipped or collapsed: the input's all wind one way in UV
+  auto uv_area = [](const core::Mesh& mm, const core::Tri& t) {
+    const auto &a0 = mm.uv[0][t[0]], &a1 = mm.uv[0][t[1]], &a2 = mm.uv[0][t[2]];
+    return (double(a1[0]) - a0[0]) * (double(a2[1]) - a0[1]) - (double(a1[1]) - a0[1]) * (double(a2[0]) - a0[0]);
+  };
+  const double sign = uv_area(a.mesh, a.mesh.triangles[0]) > 0 ? 1 : -1;
+  for (const core::Tri& t : a.mesh.triangles) ASSERT_GT(sign * uv_area(a.mesh, t), 0);
+  for (const core::Tri& t : m.triangles) EXPECT_GT(sign * uv_area(m, t), 0);
+}
+
 
 // A part where few vertices lie on a seam (a zig-zag UV seam across a large grid: 9% of its
 // vertices with the border) re-shapes its seams last, as with early_reshape off: on a smooth
