@@ -43,7 +43,11 @@
 //   stage 4  any vertex but a non-manifold one may collapse onto a neighbour that stays in
 //            place; wedges no edge face carries over move with their corners (the seam changes
 //            shape, still without flipped or identical-UV triangles) and face normals may turn
-//            by up to 135 degrees (boxes and other low-poly parts can then lose corners)
+//            by up to 135 degrees (boxes and other low-poly parts can then lose corners); this
+//            includes a seam edge that can slide neither way (both ends are seam junctions, or
+//            the seam bends too much), which no earlier stage can collapse: hardware in a
+//            chopped UV atlas (WickerChair's chain links) otherwise keeps its faces far above
+//            what its topology needs, and the budget goes from the parts that matter
 // The ranking adds to the distance two attribute terms, measured for each wedge of the removed
 // vertex (and of the kept one when its attributes change) at that vertex's old place, through
 // the closest new face of its chart: the texture slide (the UV of the first set there minus the
