@@ -143,6 +143,9 @@ int run_simplify(int argc, char** argv) {
                  "  --normal-weight W   default mode: weight of the normal-turn term (default 0.003)\n"
                  "  --late-reshape  default mode: re-shape seams (stage 4) only when no other collapse\n"
                  "                  is left, instead of in the shared queue at its price\n"
+                 "  --drop-parts-below F  default mode: a connected part smaller than F of the bounding-box\n"
+                 "                  diagonal (e.g. 0.02) may be deleted whole when that is the cheapest change\n"
+                 "                  left (default 0: every part is kept; not with --levels)\n"
                  "  --draco         write KHR_draco_mesh_compression\n"
                  "  --texture IMG   base colour image for an OBJ without MTL\n"
                  "  --levels L,...  one GLB per level from a single decimation run (percentages or face counts)\n"
@@ -151,7 +154,8 @@ int run_simplify(int argc, char** argv) {
     return args.has("help") ? 0 : 2;
   }
   for (const auto& u : args.unknown({"paper", "help", "json", "draco", "faces", "ratio", "lambda", "alpha", "epsilon",
-                                     "weight", "max-normal-angle", "texture-weight", "normal-weight", "late-reshape", "texture", "levels", "eval"})) {
+                                     "weight", "max-normal-angle", "texture-weight", "normal-weight", "late-reshape", "texture", "levels", "eval",
+                                     "drop-parts-below"})) {
     std::fprintf(stderr, "veneer simplify: unknown option --%s\n", u.c_str());
     return 2;
   }
@@ -160,8 +164,22 @@ int run_simplify(int argc, char** argv) {
        epsilon = args.number("epsilon", o.epsilon), angle = args.number("max-normal-angle", o.max_normal_angle_deg),
        faces = args.number("faces", -1), ratio = args.number("ratio", -1),
        texture_weight = args.number("texture-weight", o.texture_weight),
-       normal_weight = args.number("normal-weight", o.normal_weight);
-  if (!lambda || !alpha || !epsilon || !angle || !faces || !ratio || !texture_weight || !normal_weight) return 2;
+       normal_weight = args.number("normal-weight", o.normal_weight),
+       drop_below = args.number("drop-parts-below", o.drop_parts_below);
+  if (!lambda || !alpha || !epsilon || !angle || !faces || !ratio || !texture_weight || !normal_weight || !drop_below) return 2;
+  if (!(*drop_below >= 0 && *drop_below <= 1)) {
+    std::fprintf(stderr, "veneer simplify: --drop-parts-below is a fraction of the bounding-box diagonal, in [0,1]\n");
+    return 2;
+  }
+  if (*drop_below > 0 && args.has("levels")) {
+    std::fprintf(stderr, "veneer simplify: --drop-parts-below does not go with --levels (the levels come from one "
+                         "collapse log, which deletes no parts)\n");
+    return 2;
+  }
+  if (*drop_below > 0 && args.has("paper")) {
+    std::fprintf(stderr, "veneer simplify: --drop-parts-below does not go with --paper (the paper's method deletes no parts)\n");
+    return 2;
+  }
   if (!(*texture_weight >= 0) || !(*normal_weight >= 0)) {
     std::fprintf(stderr, "veneer simplify: --texture-weight and --normal-weight must be >= 0\n");
     return 2;
@@ -183,6 +201,7 @@ int run_simplify(int argc, char** argv) {
   o.texture_weight = *texture_weight;
   o.normal_weight = *normal_weight;
   o.early_reshape = !args.has("late-reshape");
+  o.drop_parts_below = *drop_below;
   o.weight = weight == "area" ? core::DecimateOptions::Weight::kArea : core::DecimateOptions::Weight::kUniform;
 
   core::ImportOptions io;
@@ -222,7 +241,8 @@ int run_simplify(int argc, char** argv) {
                         {"faces_out", r->faces_out}, {"target", r->target}, {"target_met", met},
                         {"stopped_by", core::stop_reason_name(r->stop)}, {"stage_reached", r->stage_reached},
                         {"seconds", secs}, {"seam_edges_in", r->seam_edges_in}, {"seam_edges_out", r->seam_edges_out},
-                        {"max_error", r->max_error}, {"mean_error", r->mean_error}, {"collapses", r->collapses.size()}};
+                        {"max_error", r->max_error}, {"mean_error", r->mean_error}, {"collapses", r->collapses.size()},
+                        {"parts_dropped", r->parts_dropped}, {"faces_dropped", r->faces_dropped}};
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
   }
@@ -232,6 +252,9 @@ int run_simplify(int argc, char** argv) {
   std::printf("  stopped by   %s; relaxation stage reached %d\n", core::stop_reason_name(r->stop), r->stage_reached);
   std::printf("  seconds      %.3f (%.0f triangles/s)\n", secs, secs > 0 ? double(r->faces_in) / secs : 0.0);
   std::printf("  seam edges   %zu -> %zu\n", r->seam_edges_in, r->seam_edges_out);
+  if (o.drop_parts_below > 0)
+    std::printf("  parts        %zu deleted whole (%zu faces; smaller than %g of the diagonal)\n", r->parts_dropped,
+                r->faces_dropped, o.drop_parts_below);
   std::printf("  error        max %.3g, mean %.3g (of the bounding-box diagonal)\n", r->max_error, r->mean_error);
   return 0;
 }

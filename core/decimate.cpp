@@ -337,6 +337,21 @@ class Decimator {
   uint32_t stamp_ = 0;
   std::vector<std::pair<uint32_t, uint32_t>> wedge_map_;
   std::vector<uint32_t> rehome_;  // wedges of u that move to v (kFree)
+  // drop_parts_below: the parts that may be deleted whole, cheapest first; drop_tris_ holds
+  // their triangles, each part's a run [first, first + count)
+  struct DropPart {
+    double cost;
+    double size;  // bounding-box diagonal, of the model's
+    uint32_t first, count;
+  };
+  std::vector<DropPart> drops_;
+  std::vector<uint32_t> drop_tris_;
+  size_t next_drop_ = 0;
+  void find_droppable_parts();
+  double next_drop_cost() const { return next_drop_ < drops_.size() ? drops_[next_drop_].cost : kInf; }
+  // Deletes the next part if its live faces leave the count at the target or above; either way
+  // it is no longer a candidate.
+  void drop_next_part();
   std::vector<float> new_attr_;  // attributes for the kept wedge (general collapses)
   uint32_t new_attr_wedge_ = kNone;
   std::vector<uint32_t> list_;   // a triangle list being rebuilt
@@ -1060,6 +1075,82 @@ bool Decimator::entry_edge(const HeapEntry& e, uint32_t* a, uint32_t* b) const {
   return true;
 }
 
+void Decimator::find_droppable_parts() {
+  const uint32_t np = uint32_t(vt_size_.size()), nt = uint32_t(tpos_.size());
+  std::vector<uint32_t> root(np);
+  for (uint32_t p = 0; p < np; ++p) root[p] = p;
+  auto find = [&](uint32_t p) {
+    while (root[p] != p) p = root[p] = root[root[p]];
+    return p;
+  };
+  for (const Corners& c : tpos_)
+    for (int k = 1; k < 3; ++k) {
+      const uint32_t a = find(c[0]), b = find(c[k]);
+      if (a != b) root[b] = a;
+    }
+  const double diag = bounding_box(mesh_).diagonal();
+  if (!(diag > 0)) return;
+  struct Part {
+    V3 lo{kInf, kInf, kInf}, hi{-kInf, -kInf, -kInf};
+    double area = 0;
+    uint32_t count = 0;
+  };
+  std::vector<uint32_t> index(np, kNone);
+  std::vector<Part> parts;
+  for (uint32_t t = 0; t < nt; ++t) {
+    const uint32_t r = find(tpos_[t][0]);
+    if (index[r] == kNone) index[r] = uint32_t(parts.size()), parts.emplace_back();
+    Part& part = parts[index[r]];
+    for (uint32_t p : tpos_[t]) {
+      const V3 q = v3(mesh_.positions[p]);
+      part.lo = {std::min(part.lo.x, q.x), std::min(part.lo.y, q.y), std::min(part.lo.z, q.z)};
+      part.hi = {std::max(part.hi.x, q.x), std::max(part.hi.y, q.y), std::max(part.hi.z, q.z)};
+    }
+    V3 n;
+    double d, area;
+    face_plane(t, &n, &d, &area);
+    part.area += area;
+    ++part.count;
+  }
+  if (parts.size() < 2) return;  // never the whole model
+  // each droppable part's triangles, in one array in part order
+  std::vector<uint32_t> slot(parts.size(), kNone);
+  uint32_t used = 0;
+  for (size_t i = 0; i < parts.size(); ++i) {
+    const double size = length(parts[i].hi - parts[i].lo) / diag;
+    if (!(size < opt_.drop_parts_below)) continue;
+    // as if every point of the part moved by its diagonal: area * d^2, in E_shape's units
+    const double d2 = size * size;  // (d / diag)^2
+    drops_.push_back({parts[i].area * d2 / mean_weight_, size, used, 0});
+    slot[i] = uint32_t(drops_.size() - 1);
+    used += parts[i].count;
+  }
+  if (drops_.empty()) return;
+  drop_tris_.assign(used, 0);
+  for (uint32_t t = 0; t < nt; ++t) {
+    const uint32_t i = slot[index[find(tpos_[t][0])]];
+    if (i != kNone) drop_tris_[drops_[i].first + drops_[i].count++] = t;
+  }
+  std::stable_sort(drops_.begin(), drops_.end(), [](const DropPart& a, const DropPart& b) { return a.cost < b.cost; });
+}
+
+void Decimator::drop_next_part() {
+  const DropPart& d = drops_[next_drop_++];
+  size_t live = 0;
+  for (uint32_t i = d.first; i < d.first + d.count; ++i) live += alive(drop_tris_[i]);
+  if (live == 0 || faces_ < live + std::max<size_t>(opt_.target_faces, 1)) return;
+  for (uint32_t i = d.first; i < d.first + d.count; ++i) {
+    const uint32_t t = drop_tris_[i];
+    if (!alive(t)) continue;
+    for (uint32_t p : tpos_[t]) remove_tri(p, t);
+    tpos_[t] = {kNone, kNone, kNone};
+  }
+  faces_ -= live;
+  ++out_->parts_dropped;
+  out_->faces_dropped += live;
+  error_max_ = std::max(error_max_, d.size);
+}
+
 void Decimator::push(const HeapEntry& e) {
   if (heap_.size() == heap_.capacity()) compact_heap();
   heap_.push(e);
@@ -1322,6 +1413,7 @@ Status Decimator::run(DecimateResult* out) {
     for (uint32_t p = 0; p < np; ++p)
       if (part_of[p] != kNone) late_[p] = double(seams[part_of[p]]) < kSparseSeams * double(total[part_of[p]]);
   }
+  if (!opt_.paper && opt_.drop_parts_below > 0) find_droppable_parts();
   cos_free_angle_ = std::cos(std::max(opt_.max_normal_angle_deg, 135.0) * M_PI / 180.0);
   std::vector<Stage> stages;
   if (opt_.paper) {
@@ -1358,7 +1450,11 @@ Status Decimator::run(DecimateResult* out) {
     const Stage& st = stages[s];
     cos_max_angle_ = std::cos(st.normal_angle_deg * M_PI / 180.0);
     if (s > 0) push_all(st);
-    while (faces_ > opt_.target_faces && !heap_.empty()) {
+    while (faces_ > opt_.target_faces && (!heap_.empty() || next_drop_ < drops_.size())) {
+      if (next_drop_cost() <= heap_.min_cost()) {
+        drop_next_part();
+        continue;
+      }
       HeapEntry e = heap_.pop();
       uint32_t a, b;
       if (!entry_edge(e, &a, &b)) continue;
@@ -1374,7 +1470,7 @@ Status Decimator::run(DecimateResult* out) {
       // (it is still the cheapest when no queued entry, at the costs they were queued at, is
       // cheaper than its price)
       const bool price = attribute_terms && !(e.serial & kPriced);
-      const double bound = heap_.min_cost();
+      const double bound = std::min(heap_.min_cost(), next_drop_cost());
       double priced = c.cost;
       if (!legal(c, bound, price ? &priced : nullptr)) continue;
       if (price && priced > bound) {
@@ -1548,12 +1644,27 @@ Result<DecimateResult> run_decimator(Mesh mesh, Asset rest, const DecimateOption
 
 }  // namespace
 
+namespace {
+
+Status check_options(const DecimateOptions& o) {
+  if (!(o.drop_parts_below >= 0) || !std::isfinite(o.drop_parts_below))
+    return invalid_input("drop_parts_below must be a fraction of the bounding-box diagonal (0 keeps every part)");
+  if (o.drop_parts_below > 0 && o.keep_log)
+    return invalid_input("parts cannot be deleted in a progressive record: it rebuilds every part");
+  if (o.drop_parts_below > 0 && o.paper) return invalid_input("the paper's method deletes no parts");
+  return Status::ok();
+}
+
+}  // namespace
+
 Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& options) {
+  if (Status st = check_options(options); !st.is_ok()) return st;
   if (Status st = check_input(input.mesh); !st.is_ok()) return st;
   return run_decimator(input.mesh, without_mesh(input), options);
 }
 
 Result<DecimateResult> decimate(Asset&& input, const DecimateOptions& options) {
+  if (Status st = check_options(options); !st.is_ok()) return st;
   if (Status st = check_input(input.mesh); !st.is_ok()) return st;
   Mesh mesh = std::move(input.mesh);
   input.mesh = Mesh{};

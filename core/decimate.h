@@ -22,7 +22,18 @@
 // condition (no change of topology), no face normal turning by more than max_normal_angle, no
 // flipped or degenerate UV triangle, no identical-UV triangle, non-manifold vertices untouched,
 // mesh borders move only along themselves (as seams), and no part shrinks below a fan of its
-// own (tiny parts are never deleted).
+// own (tiny parts are not deleted unless asked: drop_parts_below).
+//
+// Deleting tiny parts (drop_parts_below > 0, default mode): each connected part (positions
+// joined by triangles) whose bounding-box diagonal d is below that fraction of the model's
+// competes in the shared queue as one change, priced like E_shape as if every point of it moved
+// by d: its area times d^2, in the same units. It is taken when it is the cheapest change left,
+// and only when the faces it still has do not take the count below the target. Hardware that
+// sits at its topological floor (chain links, bolts) then gives its faces to the parts a viewer
+// sees: WickerChair (60-odd chain links and bolts) with 0.02, unlit / lit RMS at 20% 9.35 / 10.86
+// -> 7.70 / 8.84, and at 10% the target is met (1,831 faces, 10.5 / 12.1, where 1,978 faces at
+// 19.2 / 22.7 were the floor); the other furniture models, which have no such parts, are
+// unchanged.
 //
 // Paper mode (Options::paper): E_shape is recomputed from the current faces around u and v
 // after every collapse, the new vertex takes the UV of the closer endpoint, and only collapses
@@ -111,6 +122,10 @@ struct DecimateOptions {
   // Default mode: seam re-shaping (stage 4) competes in the shared queue (see above); false
   // keeps it for when no other collapse is left. Ignored in paper mode.
   bool early_reshape = true;
+  // Default mode, when asked (> 0): a connected part whose bounding-box diagonal is below this
+  // fraction of the model's may be deleted whole (see above). 0 keeps every part. Not with
+  // keep_log (a progressive record rebuilds every part) nor in paper mode: decimate() refuses.
+  double drop_parts_below = 0;
   // Keep the collapse log (DecimateResult::collapses .. final_mesh), which progressive_from()
   // needs; build_progressive() sets it. Without it decimate() holds no undo log: about a third
   // less peak heap (473 -> 315 bytes per input vertex on the bench's 293K-face input).
@@ -162,6 +177,7 @@ struct DecimateResult {
   size_t collapse_count = 0;   // collapses taken (with or without the log)
   double max_error = 0, mean_error = 0;  // over collapses, relative to the bounding-box diagonal
   size_t seam_edges_in = 0, seam_edges_out = 0;
+  size_t parts_dropped = 0, faces_dropped = 0;  // options.drop_parts_below: parts deleted whole, their faces then
 
   // With options.keep_log (else empty): the collapse log, in order, against the input mesh's
   // numbering; `final_mesh` is the input mesh after all collapses, uncompacted (dead triangles

@@ -20,3 +20,33 @@ execute_process(COMMAND "${VENEER}" nosuchcommand RESULT_VARIABLE rc OUTPUT_QUIE
 if(NOT rc EQUAL 2)
   message(FATAL_ERROR "an unknown command should exit 2, got ${rc}")
 endif()
+
+# simplify's --drop-parts-below: a bad value or a use it cannot serve exits 2 with one line; asked
+# for, it deletes the small one of two tetrahedra to reach four faces
+file(WRITE "${OUT}/two-tetrahedra.obj"
+  "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv 3 3 3\nv 3.01 3 3\nv 3 3.01 3\nv 3 3 3.01\n"
+  "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\nf 5 7 6\nf 5 6 8\nf 5 8 7\nf 6 7 8\n")
+foreach(bad "--faces;4;--drop-parts-below;-1" "--faces;4;--drop-parts-below;x" "--levels;50%;--drop-parts-below;0.02"
+            "--faces;4;--paper;--drop-parts-below;0.02")
+  execute_process(COMMAND "${VENEER}" simplify "${OUT}/two-tetrahedra.obj" "${OUT}/out.glb" ${bad}
+                  RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
+  string(STRIP "${err}" err)
+  string(FIND "${err}" "\n" nl)
+  if(NOT rc EQUAL 2 OR NOT nl EQUAL -1 OR err STREQUAL "")
+    message(FATAL_ERROR "veneer simplify ${bad}: expected exit 2 and one line, got ${rc}: ${err}")
+  endif()
+  message(STATUS "simplify ${bad}: ${err}")
+endforeach()
+execute_process(COMMAND "${VENEER}" simplify "${OUT}/two-tetrahedra.obj" "${OUT}/out.glb" --faces 4 --json
+                RESULT_VARIABLE rc OUTPUT_VARIABLE kept ERROR_QUIET)
+execute_process(COMMAND "${VENEER}" simplify "${OUT}/two-tetrahedra.obj" "${OUT}/out.glb" --faces 4 --drop-parts-below 0.02 --json
+                RESULT_VARIABLE rc2 OUTPUT_VARIABLE dropped ERROR_QUIET)
+if(NOT rc EQUAL 0 OR NOT rc2 EQUAL 0)
+  message(FATAL_ERROR "veneer simplify of two tetrahedra failed: ${rc} ${rc2}")
+endif()
+string(JSON kept_faces GET "${kept}" faces_out)
+string(JSON dropped_faces GET "${dropped}" faces_out)
+string(JSON dropped_parts GET "${dropped}" parts_dropped)
+if(NOT kept_faces EQUAL 8 OR NOT dropped_faces EQUAL 4 OR NOT dropped_parts EQUAL 1)
+  message(FATAL_ERROR "expected 8 faces kept by default and 4 (one part deleted) when asked, got ${kept_faces} and ${dropped_faces} (${dropped_parts} parts)")
+endif()

@@ -473,6 +473,100 @@ TEST(Decimate, SeamEdgesThatCannotSlideReshapeInStageFour) {
 }
 
 
+// A textured sheet with `bolts` small closed boxes (1% of the sheet's size) standing on it apart:
+// hardware that can lose no more faces once it is a box.
+Asset sheet_with_bolts(int bolts) {
+  Asset a = test::make_grid(16);
+  core::Mesh& m = a.mesh;
+  const Asset cube = test::make_cube();
+  for (int b = 0; b < bolts; ++b) {
+    const uint32_t p0 = uint32_t(m.positions.size()), w0 = uint32_t(m.wedge_position.size());
+    for (const core::Vec3& p : cube.mesh.positions)
+      m.positions.push_back({0.1f + 0.8f * float(b) / float(bolts) + 0.01f * p[0], 0.5f + 0.01f * p[1], 0.01f * p[2]});
+    for (size_t w = 0; w < cube.mesh.wedge_position.size(); ++w) {
+      m.wedge_position.push_back(p0 + cube.mesh.wedge_position[w]);
+      m.uv[0].push_back(cube.mesh.uv[0][w]);
+      m.normal.push_back(cube.mesh.normal[w]);
+    }
+    for (const core::Tri& t : cube.mesh.triangles) {
+      m.triangles.push_back({w0 + t[0], w0 + t[1], w0 + t[2]});
+      m.triangle_material.push_back(0);
+      m.triangle_part.push_back(0);
+    }
+  }
+  return a;
+}
+
+size_t positions_used(const core::Mesh& m) {
+  std::set<uint32_t> used;
+  for (const core::Tri& t : m.triangles)
+    for (uint32_t w : t) used.insert(m.wedge_position[w]);
+  return used.size();
+}
+
+// Tiny parts are deleted only when asked (drop_parts_below), and then only when that is the
+// cheapest change left: a target the sheet can meet alone keeps every bolt.
+TEST(Decimate, TinyPartsAreDeletedOnlyWhenAskedAndWhenCheapest) {
+  const int bolts = 6;
+  Asset a = sheet_with_bolts(bolts);
+  const size_t sheet_faces = 2 * 16 * 16, faces = a.mesh.triangle_count();
+  ASSERT_EQ(faces, sheet_faces + 12u * bolts);
+  // below what the sheet (two faces at least) and the boxes (tetrahedra at least) can reach
+  const size_t low = 12;
+  auto kept = run(a, low, false);
+  EXPECT_EQ(kept.parts_dropped, 0u);
+  EXPECT_GE(kept.asset.mesh.triangle_count(), 2u + 4u * bolts) << "every bolt is kept";
+  EXPECT_EQ(kept.stop, core::StopReason::kNoLegalCollapse);
+  DecimateOptions o;
+  o.drop_parts_below = 0.02;
+  o.keep_log = false;
+  o.target_faces = low;
+  auto dropped = core::decimate(a, o);
+  ASSERT_TRUE(dropped.is_ok()) << dropped.status().to_string();
+  // the flat sheet's collapses cost nothing and go first; then the bolts, one at a time, until
+  // deleting the next would take the count below the target
+  EXPECT_GE(dropped->parts_dropped, size_t(bolts - 1));
+  EXPECT_LE(dropped->parts_dropped, size_t(bolts));
+  EXPECT_GE(dropped->faces_dropped, 4u * dropped->parts_dropped);
+  EXPECT_EQ(dropped->asset.mesh.triangle_count(), low);
+  EXPECT_EQ(dropped->stop, core::StopReason::kTargetReached);
+  std::set<uint32_t> raised;  // positions of the bolts left
+  for (const core::Tri& t : dropped->asset.mesh.triangles)
+    for (uint32_t w : t)
+      if (dropped->asset.mesh.positions[dropped->asset.mesh.wedge_position[w]][2] > 1e-6f)
+        raised.insert(dropped->asset.mesh.wedge_position[w]);
+  EXPECT_LE(raised.size(), 8u * (size_t(bolts) - dropped->parts_dropped));
+  // half the faces: the sheet's flat cells go first, every bolt stays
+  o.target_faces = faces / 2;
+  auto half = core::decimate(a, o);
+  ASSERT_TRUE(half.is_ok());
+  EXPECT_EQ(half->parts_dropped, 0u);
+  EXPECT_EQ(half->asset.mesh.triangle_count(), faces / 2);
+  EXPECT_GE(positions_used(half->asset.mesh), 8u * bolts);
+}
+
+TEST(Decimate, DeletingPartsIsRefusedWhereItCannotApply) {
+  Asset a = sheet_with_bolts(2);
+  DecimateOptions o;
+  o.target_faces = 40;
+  o.drop_parts_below = 0.02;
+  o.keep_log = true;  // a progressive record rebuilds every part
+  auto r = core::decimate(a, o);
+  ASSERT_FALSE(r.is_ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidInput);
+  o.keep_log = false;
+  o.paper = true;
+  EXPECT_FALSE(core::decimate(a, o).is_ok());
+  o.paper = false;
+  for (double bad : {-0.1, std::nan("")}) {
+    o.drop_parts_below = bad;
+    auto b = core::decimate(a, o);
+    ASSERT_FALSE(b.is_ok());
+    EXPECT_EQ(b.status().code(), StatusCode::kInvalidInput);
+  }
+}
+
+
 // A part where few vertices lie on a seam (a zig-zag UV seam across a large grid: 9% of its
 // vertices with the border) re-shapes its seams last, as with early_reshape off: on a smooth
 // chart early re-shaping trades texture for little.
