@@ -10,7 +10,7 @@
 #                   SheenCloth)
 #   --ratios LIST   face ratios, comma-separated (default 0.5,0.2,0.1)
 #   --peers LIST    comma-separated subset of: gltfpack, gltfpack-sv-sp, meshlab, openmesh,
-#                   openmesh-split, veneer, veneer-paper (default: all)
+#                   openmesh-split, veneer, veneer-paper, veneer-drop (default: all)
 #   --views N       eval cameras (default 10)          --size WxH   eval image size (default 800x600)
 #   --out FILE      Markdown output (default docs/bench/peers.md, relative to the repository)
 #   --build DIR     CMake build tree with cli/veneer and tests/bench/* (default build)
@@ -40,7 +40,7 @@ OUT=docs/bench/peers.md
 WORK=
 MODEL_SET=all
 RATIOS=0.5,0.2,0.1
-PEERS=gltfpack,gltfpack-sv-sp,meshlab,openmesh,openmesh-split,veneer,veneer-paper
+PEERS=gltfpack,gltfpack-sv-sp,meshlab,openmesh,openmesh-split,veneer,veneer-paper,veneer-drop
 VIEWS=10
 SIZE=800x600
 TIMEOUT=900
@@ -243,9 +243,9 @@ EOF
       local extra=(); [ $p = openmesh-split ] && extra=(--split-seams)
       t0=$(now); run "$log" "$OMPEER" "$PEER_IN" "$P_OUT" --ratio "$r" "${extra[@]}" || { P_WHY=$(reason "$log"); return 1; }
       t1=$(now) ;;
-    veneer|veneer-paper)
+    veneer|veneer-paper|veneer-drop)
       [ $VENEER_SIMPLIFY = 1 ] || { P_WHY="not yet"; return 1; }
-      local extra=(); [ $p = veneer-paper ] && extra=(--paper)
+      local extra=(); [ $p = veneer-paper ] && extra=(--paper); [ $p = veneer-drop ] && extra=(--drop-parts-below 0.02)
       t0=$(now); run "$log" "$VENEER" simplify "$PEER_IN" "$P_OUT" --ratio "$r" "${extra[@]}" || { P_WHY=$(reason "$log"); return 1; }
       t1=$(now) ;;
     *) P_WHY="unknown peer"; return 1 ;;
@@ -276,13 +276,14 @@ method_label() {
     openmesh-split) echo "OpenMesh ModQuadric (split seams)" ;;
     veneer) echo "veneer" ;;
     veneer-paper) echo "veneer --paper" ;;
+    veneer-drop) echo "veneer --drop-parts-below 0.02" ;;
   esac
 }
 
 # The issue's quality rule per model and ratio: Veneer's default mode wins when, against every
 # peer result, some Veneer result with at most the peer's face count (+1%) has lower unlit AND
-# lower lit RMS. Veneer's results are its row at the target and its matched rows; `veneer --paper`
-# and the bridge round trip are not peers.
+# lower lit RMS. Veneer's results are its row at the target and its matched rows; `veneer --paper`,
+# `veneer --drop-parts-below 0.02` (not the default mode) and the bridge round trip are not peers.
 verdicts() {
   echo "## Verdict"
   echo
@@ -296,7 +297,7 @@ verdicts() {
     function trim(x) { gsub(/^[ \t]+|[ \t]+$/, "", x); return x }
     {
       m = trim($2); r = trim($3); meth = trim($4); f = trim($7); u = trim($9); l = trim($10)
-      if (r == "1" || f !~ /^[0-9]+$/ || u !~ /^[0-9.]+$/ || l !~ /^[0-9.]+$/ || meth == "veneer --paper") next
+      if (r == "1" || f !~ /^[0-9]+$/ || u !~ /^[0-9.]+$/ || l !~ /^[0-9.]+$/ || meth == "veneer --paper" || meth ~ /^veneer --drop-parts-below/) next
       k = m SUBSEP r
       if (!(k in seen)) { seen[k] = 1; order[++n] = k }
       if (meth == "veneer" || meth ~ /\(matched\)$/) {
@@ -408,6 +409,9 @@ write_md() {
   decimated independently, so cracks open along seams (visible as coverage difference and high RMS).
 - **veneer / veneer --paper**: `veneer simplify IN OUT --ratio R [--paper]` ("not yet" until the
   command exists).
+- **veneer --drop-parts-below 0.02**: the default mode asked to delete parts smaller than 2% of the
+  diagonal when that is the cheapest change (screws, chain links). Shown for comparison; the verdict
+  is the default mode's, which keeps every part.
 - **veneer --faces N (matched)**: `veneer simplify IN OUT --faces N`, run once more for every face count
   N at which a peer ended more than 1% away from Veneer's own result (a peer that stops above the
   target, or goes below it), so the verdict compares at the same face count (`--no-matched` skips).
@@ -491,7 +495,7 @@ while IFS='|' read -r NAME FILE TEX; do
       fi
       add_row "$NAME | $r | $label | $FACES_IN | $TARGET | $FOUT | $P_SECONDS | $UNLIT | $LIT"
       [ "$p" = veneer ] && VENEER_FOUT=$FOUT
-      case $p in veneer|veneer-paper) ;; *) PEER_FOUTS="$PEER_FOUTS $FOUT" ;; esac
+      case $p in veneer|veneer-paper|veneer-drop) ;; *) PEER_FOUTS="$PEER_FOUTS $FOUT" ;; esac
     done
     # Veneer again at each face count a peer ended at more than 1% away from Veneer's own (the
     # issue compares at the same or a lower face count, and a peer that stops above the target or
