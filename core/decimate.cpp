@@ -805,7 +805,6 @@ void Decimator::interpolate_attributes(const Candidate& c) {
 }
 
 
-
 double Decimator::attribute_cost(const Candidate& c) const {
   const uint32_t u = c.removed, v = c.kept;
   const bool use_uv = opt_.texture_weight > 0 && !mesh_.uv.empty();
@@ -1626,6 +1625,16 @@ Status check_input(const Mesh& m) {
   return Status::ok();
 }
 
+// The options decimate() refuses (kInvalidInput), before it touches the input.
+Status check_options(const DecimateOptions& o) {
+  if (!(o.drop_parts_below >= 0) || !std::isfinite(o.drop_parts_below))
+    return invalid_input("drop_parts_below must be a fraction of the bounding-box diagonal (0 keeps every part)");
+  if (o.drop_parts_below > 0 && o.keep_log)
+    return invalid_input("parts cannot be deleted in a progressive record: it rebuilds every part");
+  if (o.drop_parts_below > 0 && o.paper) return invalid_input("the paper's method deletes no parts");
+  return Status::ok();
+}
+
 // The run on `mesh` (the input's, copied or moved in); `rest` is the input without its mesh.
 Result<DecimateResult> run_decimator(Mesh mesh, Asset rest, const DecimateOptions& options) {
   DecimateResult r;
@@ -1640,19 +1649,6 @@ Result<DecimateResult> run_decimator(Mesh mesh, Asset rest, const DecimateOption
   for (const MeshEdge& e : mesh_edges(r.asset.mesh))
     if (e.kind == EdgeKind::kSeam) ++r.seam_edges_out;
   return r;
-}
-
-}  // namespace
-
-namespace {
-
-Status check_options(const DecimateOptions& o) {
-  if (!(o.drop_parts_below >= 0) || !std::isfinite(o.drop_parts_below))
-    return invalid_input("drop_parts_below must be a fraction of the bounding-box diagonal (0 keeps every part)");
-  if (o.drop_parts_below > 0 && o.keep_log)
-    return invalid_input("parts cannot be deleted in a progressive record: it rebuilds every part");
-  if (o.drop_parts_below > 0 && o.paper) return invalid_input("the paper's method deletes no parts");
-  return Status::ok();
 }
 
 }  // namespace
