@@ -1075,31 +1075,19 @@ bool Decimator::entry_edge(const HeapEntry& e, uint32_t* a, uint32_t* b) const {
 }
 
 void Decimator::find_droppable_parts() {
-  const uint32_t np = uint32_t(vt_size_.size()), nt = uint32_t(tpos_.size());
-  std::vector<uint32_t> root(np);
-  for (uint32_t p = 0; p < np; ++p) root[p] = p;
-  auto find = [&](uint32_t p) {
-    while (root[p] != p) p = root[p] = root[root[p]];
-    return p;
-  };
-  for (const Corners& c : tpos_)
-    for (int k = 1; k < 3; ++k) {
-      const uint32_t a = find(c[0]), b = find(c[k]);
-      if (a != b) root[b] = a;
-    }
+  const uint32_t nt = uint32_t(tpos_.size());
+  std::vector<uint32_t> part_of;  // per triangle (the mesh is still the input's, after separation)
+  const size_t n_parts = connected_components(mesh_, &part_of);
   const double diag = bounding_box(mesh_).diagonal();
-  if (!(diag > 0)) return;
+  if (n_parts < 2 || !(diag > 0)) return;  // never the whole model
   struct Part {
     V3 lo{kInf, kInf, kInf}, hi{-kInf, -kInf, -kInf};
     double area = 0;
     uint32_t count = 0;
   };
-  std::vector<uint32_t> index(np, kNone);
-  std::vector<Part> parts;
+  std::vector<Part> parts(n_parts);
   for (uint32_t t = 0; t < nt; ++t) {
-    const uint32_t r = find(tpos_[t][0]);
-    if (index[r] == kNone) index[r] = uint32_t(parts.size()), parts.emplace_back();
-    Part& part = parts[index[r]];
+    Part& part = parts[part_of[t]];
     for (uint32_t p : tpos_[t]) {
       const V3 q = v3(mesh_.positions[p]);
       part.lo = {std::min(part.lo.x, q.x), std::min(part.lo.y, q.y), std::min(part.lo.z, q.z)};
@@ -1111,25 +1099,21 @@ void Decimator::find_droppable_parts() {
     part.area += area;
     ++part.count;
   }
-  if (parts.size() < 2) return;  // never the whole model
   // each droppable part's triangles, in one array in part order
-  std::vector<uint32_t> slot(parts.size(), kNone);
+  std::vector<uint32_t> slot(n_parts, kNone);
   uint32_t used = 0;
-  for (size_t i = 0; i < parts.size(); ++i) {
+  for (size_t i = 0; i < n_parts; ++i) {
     const double size = length(parts[i].hi - parts[i].lo) / diag;
     if (!(size < opt_.drop_parts_below)) continue;
     // as if every point of the part moved by its diagonal: area * d^2, in E_shape's units
-    const double d2 = size * size;  // (d / diag)^2
-    drops_.push_back({parts[i].area * d2 / mean_weight_, size, used, 0});
+    drops_.push_back({parts[i].area * size * size / mean_weight_, size, used, 0});
     slot[i] = uint32_t(drops_.size() - 1);
     used += parts[i].count;
   }
   if (drops_.empty()) return;
   drop_tris_.assign(used, 0);
-  for (uint32_t t = 0; t < nt; ++t) {
-    const uint32_t i = slot[index[find(tpos_[t][0])]];
-    if (i != kNone) drop_tris_[drops_[i].first + drops_[i].count++] = t;
-  }
+  for (uint32_t t = 0; t < nt; ++t)
+    if (const uint32_t i = slot[part_of[t]]; i != kNone) drop_tris_[drops_[i].first + drops_[i].count++] = t;
   std::stable_sort(drops_.begin(), drops_.end(), [](const DropPart& a, const DropPart& b) { return a.cost < b.cost; });
 }
 

@@ -177,7 +177,7 @@ struct DecimateResult {
   size_t collapse_count = 0;   // collapses taken (with or without the log)
   double max_error = 0, mean_error = 0;  // over collapses, relative to the bounding-box diagonal
   size_t seam_edges_in = 0, seam_edges_out = 0;
-  size_t parts_dropped = 0, faces_dropped = 0;  // options.drop_parts_below: parts deleted whole, their faces then
+  size_t parts_dropped = 0, faces_dropped = 0;  // options.drop_parts_below: parts deleted whole, and the faces they still had
 
   // With options.keep_log (else empty): the collapse log, in order, against the input mesh's
   // numbering; `final_mesh` is the input mesh after all collapses, uncompacted (dead triangles
@@ -194,7 +194,8 @@ struct DecimateResult {
 
 // Decimates `input` to options.target_faces (or as close as the rules allow).
 // Preconditions: none on the mesh (locked regions are detected); wedge arrays consistent.
-// Errors: kInvalidInput for inconsistent arrays; kCancelled when progress returns false.
+// Errors: kInvalidInput for inconsistent arrays or options it refuses (drop_parts_below negative,
+// NaN, or with keep_log or paper); kCancelled when progress returns false.
 Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& options);
 
 // The same, decimating the input's own mesh instead of a copy of it: the peak memory is lower by

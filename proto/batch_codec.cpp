@@ -412,8 +412,8 @@ struct Coder {
       : q(quant), m(stride), scratch(stride), chart_row(stride), best_row(stride), major(major_version) {
     normals_begin = q.normal.bits > 0 && stride >= 2 * q.uv.size() + 3 ? 2 * q.uv.size() : stride;
     for (size_t k = 0; k < stride; ++k) row_max.push_back(int64_t(max_attr(k)));
-    if (major >= 2 && q.normal.bits >= 1 && q.normal.bits <= kMaxPredictedNormalBits && stride >= 2 * q.uv.size() + 3) {
-      normal_at = int(2 * q.uv.size());
+    if (major >= 2 && normals_begin < stride && q.normal.bits <= kMaxPredictedNormalBits) {
+      normal_at = int(normals_begin);
       nmax = int64_t(q.normal.max_q());
     }
   }
