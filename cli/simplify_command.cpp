@@ -241,7 +241,7 @@ int run_simplify(int argc, char** argv) {
                         {"faces_out", r->faces_out}, {"target", r->target}, {"target_met", met},
                         {"stopped_by", core::stop_reason_name(r->stop)}, {"stage_reached", r->stage_reached},
                         {"seconds", secs}, {"seam_edges_in", r->seam_edges_in}, {"seam_edges_out", r->seam_edges_out},
-                        {"max_error", r->max_error}, {"mean_error", r->mean_error}, {"collapses", r->collapses.size()},
+                        {"max_error", r->max_error}, {"mean_error", r->mean_error}, {"collapses", r->collapse_count},
                         {"parts_dropped", r->parts_dropped}, {"faces_dropped", r->faces_dropped}};
     std::printf("%s\n", j.dump(2).c_str());
     return 0;

@@ -50,3 +50,17 @@ string(JSON dropped_parts GET "${dropped}" parts_dropped)
 if(NOT kept_faces EQUAL 8 OR NOT dropped_faces EQUAL 4 OR NOT dropped_parts EQUAL 1)
   message(FATAL_ERROR "expected 8 faces kept by default and 4 (one part deleted) when asked, got ${kept_faces} and ${dropped_faces} (${dropped_parts} parts)")
 endif()
+
+# the summary counts the collapses taken, with or without the collapse log: each removes two
+# faces, or one on the border
+file(WRITE "${OUT}/grid.obj" "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 3 0 0\nv 0 1 0\nv 1 1 0\nv 2 1 0\nv 3 1 0\nv 0 2 0\nv 1 2 0\nv 2 2 0\nv 3 2 0\nv 0 3 0\nv 1 3 0\nv 2 3 0\nv 3 3 0\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\nf 3 8 7\nf 5 6 10\nf 5 10 9\nf 6 7 11\nf 6 11 10\nf 7 8 12\nf 7 12 11\nf 9 10 14\nf 9 14 13\nf 10 11 15\nf 10 15 14\nf 11 12 16\nf 11 16 15\n")
+execute_process(COMMAND "${VENEER}" simplify "${OUT}/grid.obj" "${OUT}/grid.glb" --faces 10 --json
+                RESULT_VARIABLE rc OUTPUT_VARIABLE grid ERROR_QUIET)
+string(JSON grid_in GET "${grid}" faces_in)
+string(JSON grid_out GET "${grid}" faces_out)
+string(JSON grid_collapses GET "${grid}" collapses)
+math(EXPR grid_removed "${grid_in} - ${grid_out}")
+math(EXPR grid_twice "2 * ${grid_collapses}")
+if(NOT rc EQUAL 0 OR grid_collapses EQUAL 0 OR grid_twice LESS grid_removed OR grid_collapses GREATER grid_removed)
+  message(FATAL_ERROR "simplify of a grid: expected between removed faces / 2 and removed faces collapses, got ${grid_collapses} for ${grid_in} -> ${grid_out}")
+endif()
