@@ -96,6 +96,10 @@ add_test(NAME report_writes_table_contact_sheet_and_plot
     -DMODEL=${CMAKE_CURRENT_SOURCE_DIR}/data/models/painted_wooden_stool/painted_wooden_stool_1k.gltf
     -P ${CMAKE_CURRENT_SOURCE_DIR}/report_check.cmake)
 
+add_test(NAME peer_plot_draws_each_model
+  COMMAND ${CMAKE_COMMAND} -DNODE=${NODE_EXECUTABLE} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/output/peer_plot -P ${CMAKE_CURRENT_SOURCE_DIR}/peer_plot_check.cmake)
+
 if(VENEER_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()

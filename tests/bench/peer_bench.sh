@@ -12,7 +12,8 @@
 #   --peers LIST    comma-separated subset of: gltfpack, gltfpack-sv-sp, meshlab, openmesh,
 #                   openmesh-split, veneer, veneer-paper, veneer-drop (default: all)
 #   --views N       eval cameras (default 10)          --size WxH   eval image size (default 800x600)
-#   --out FILE      Markdown output (default docs/bench/peers.md, relative to the repository)
+#   --out FILE      Markdown output (default docs/bench/peers.md, relative to the repository); the charts
+#                   FILE-unlit.svg and FILE-lit.svg (FILE without .md) are drawn beside it
 #   --build DIR     CMake build tree with cli/veneer and tests/bench/* (default build)
 #   --models-dir D  the shared models (default ../shared/data/models beside the repository)
 #   --work DIR      scratch directory for the decimated files (default: a new /tmp dir, kept)
@@ -341,6 +342,16 @@ write_md() {
   echo "\"seconds\" is the wall time of the peer's own command (process start-up included: node for gltfpack,"
   echo "Xvfb + meshlabserver for MeshLab; the bench's own format conversions are not counted)."
   echo
+  echo "## Charts"
+  echo
+  echo "The results below as small multiples (\`tests/bench/peer_plot.mjs\`): RMS against faces out, both on log"
+  echo "scales, one panel per model; Veneer's default mode (at the target and at the peers' face counts) is the"
+  echo "red line. Lower and further left is better."
+  echo
+  echo "![unlit RMS against faces out]($(basename "${OUT%.md}")-unlit.svg)"
+  echo
+  echo "![lit RMS against faces out]($(basename "${OUT%.md}")-lit.svg)"
+  echo
   echo "## Versions"
   echo
   echo "- veneer: git $VENEER_REV (read from .git; the work tree may have had uncommitted changes), binaries from \`$(show_cmd "$BUILD")\` (cli/veneer built $VENEER_BUILT), copied to \`\$WORK/bin\` at the start"
@@ -433,6 +444,9 @@ EOF
   echo
   echo "</details>"
 } >"$OUT"
+# the charts beside the Markdown; a chart that cannot be drawn leaves the table as it is
+node "$ROOT/tests/bench/peer_plot.mjs" "$OUT" "${OUT%.md}-unlit.svg" >/dev/null || echo "peer_bench: the unlit chart failed" >&2
+node "$ROOT/tests/bench/peer_plot.mjs" "$OUT" "${OUT%.md}-lit.svg" --lit >/dev/null || echo "peer_bench: the lit chart failed" >&2
 }
 
 START=$(date -u +%Y-%m-%dT%H:%M:%SZ)
