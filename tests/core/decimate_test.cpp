@@ -697,9 +697,10 @@ const Furniture kFurniture[] = {
     {"models/painted_wooden_stool/painted_wooden_stool_1k.gltf", true},
     {"GlamVelvetSofa/glTF-Binary/GlamVelvetSofa.glb", false},
     {"SheenChair/glTF/SheenChair.gltf", false},
-    // 78 components, most of them thin closed tubes: below ~12% every remaining collapse
-    // would change topology (link condition), so 10% is out of reach without tearing
-    {"WickerChair/glTF-Binary/WickerChair.glb", false, 0.125},
+    // 78 components: thin closed tubes and chain links welded into non-manifold junctions. Below
+    // ~11% every remaining collapse would change topology (link condition) or touch a locked
+    // vertex, so 10% takes deleting tiny parts (drop_parts_below, tested below)
+    {"WickerChair/glTF-Binary/WickerChair.glb", false, 0.11},
     {"wooden_bookshelf_worn/wooden_bookshelf_worn_1k.gltf", false},
     {"painted_wooden_cabinet/painted_wooden_cabinet_1k.gltf", false},
 };
@@ -720,6 +721,15 @@ TEST_P(FurnitureDecimation, ReachesHalfFifthAndTenthWithoutUvFlipsOrIdenticalUvs
     } else {
       EXPECT_EQ(r.stop, core::StopReason::kNoLegalCollapse);
       EXPECT_LE(r.faces_out, size_t(GetParam().floor * double(m0.triangle_count())));
+      // asked to delete parts below 2% of the diagonal, it reaches the target
+      DecimateOptions o;
+      o.target_faces = target;
+      o.drop_parts_below = 0.02;
+      auto dropped = core::decimate(*in, o);
+      ASSERT_TRUE(dropped.is_ok()) << dropped.status().to_string();
+      EXPECT_LE(dropped->faces_out, target);
+      EXPECT_GT(dropped->parts_dropped, 0u);
+      EXPECT_EQ(dropped->asset.mesh.triangle_count(), dropped->faces_out);
     }
     // triangle ids persist through decimation: compare every survivor with itself in the input
     const core::Mesh& m1 = r.final_mesh;
