@@ -104,13 +104,9 @@ int run_build(int argc, char** argv) {
     std::fprintf(stderr, "veneer build: unknown option --%s\n", u.c_str());
     return 2;
   }
-  auto jobs = args.number("j", std::max(1u, std::thread::hardware_concurrency()));
-  auto base = args.number("base-faces", 0);
+  auto jobs = args.whole("j", std::min(64u, std::max(1u, std::thread::hardware_concurrency())), 1, 64);
+  auto base = args.whole("base-faces", 0, 0, 1e12);
   if (!jobs || !base) return 2;
-  if (*jobs < 1 || *jobs > 64 || *base < 0) {
-    std::fprintf(stderr, "veneer build: -j 1..64, --base-faces >= 0\n");
-    return 2;
-  }
   server::BuildOptions bo;
   bo.base_faces = size_t(*base);
   bo.paper = args.has("paper");

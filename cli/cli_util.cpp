@@ -1,7 +1,9 @@
 #include "cli/cli_util.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <unistd.h>
 
 namespace veneer::cli {
@@ -51,8 +53,19 @@ std::optional<double> Args::number(const std::string& name, double fallback) con
   if (!v) return fallback;
   char* end = nullptr;
   double d = std::strtod(v->c_str(), &end);
-  if (v->empty() || !end || *end != '\0') {
+  if (v->empty() || !end || *end != '\0' || !std::isfinite(d)) {
     std::fprintf(stderr, "error: --%s expects a number, got '%s'\n", name.c_str(), v->c_str());
+    return std::nullopt;
+  }
+  return d;
+}
+
+std::optional<double> Args::whole(const std::string& name, double fallback, double lo, double hi) const {
+  auto d = number(name, fallback);
+  if (!d) return std::nullopt;
+  if (std::floor(*d) != *d || *d < lo || *d > hi) {
+    std::fprintf(stderr, "error: --%s expects a whole number in %.15g..%.15g, got '%s'\n", name.c_str(), lo, hi,
+                 get(name).value_or("").c_str());
     return std::nullopt;
   }
   return d;
@@ -63,6 +76,11 @@ std::vector<std::string> Args::unknown(const std::vector<std::string>& known) co
   for (const auto& [n, v] : options_)
     if (std::find(known.begin(), known.end(), n) == known.end()) out.push_back(n);
   return out;
+}
+
+bool same_file(const std::string& a, const std::string& b) {
+  std::error_code ec;
+  return std::filesystem::equivalent(a, b, ec) && !ec;
 }
 
 ProgressBar::ProgressBar(std::string label)

@@ -18,8 +18,12 @@ class Args {
   bool has(const std::string& name) const;
   std::optional<std::string> get(const std::string& name) const;
   std::string get_or(const std::string& name, const std::string& fallback) const;
-  // Parses a number; on garbage prints an error and returns nullopt (the caller exits 2).
+  // Parses a finite number; on garbage, NaN or infinity prints an error and returns nullopt (the
+  // caller exits 2).
   std::optional<double> number(const std::string& name, double fallback) const;
+  // Parses a whole number in [lo, hi]; otherwise prints an error naming the range and returns
+  // nullopt (the caller exits 2).
+  std::optional<double> whole(const std::string& name, double fallback, double lo, double hi) const;
   // Options given that are not in `known` (for "unknown option" errors).
   std::vector<std::string> unknown(const std::vector<std::string>& known) const;
 
@@ -27,6 +31,9 @@ class Args {
   std::vector<std::string> positional_;
   std::vector<std::pair<std::string, std::string>> options_;
 };
+
+// True when both paths name one existing file (so writing `b` would overwrite the input `a`).
+bool same_file(const std::string& a, const std::string& b);
 
 // A one-line progress bar on stderr, drawn only when stderr is a terminal.
 class ProgressBar {

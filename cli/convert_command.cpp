@@ -23,6 +23,11 @@ int run_convert(int argc, char** argv) {
     std::fprintf(stderr, "veneer convert: unknown option --%s\n", u.c_str());
     return 2;
   }
+  if (same_file(args.positional()[0], args.positional()[1])) {
+    std::fprintf(stderr, "veneer convert: %s is the input; writing it would lose the original (choose another output)\n",
+                 args.positional()[1].c_str());
+    return 2;
+  }
   core::ImportOptions opt;
   auto eps = args.number("weld-epsilon", 0);
   if (!eps) return 2;

@@ -53,13 +53,9 @@ int run_serve(int argc, char** argv) {
   server::ServiceOptions o;
   o.store = args.get_or("store", "");
   o.host = args.get_or("host", "127.0.0.1");
-  auto port = args.number("port", 8080), threads = args.number("threads", 32), workers = args.number("workers", 1),
-       queue = args.number("queue", 16);
+  auto port = args.whole("port", 8080, 0, 65535), threads = args.whole("threads", 32, 1, 1024),
+       workers = args.whole("workers", 1, 1, 64), queue = args.whole("queue", 16, 0, 1e6);
   if (!port || !threads || !workers || !queue) return 2;
-  if (*port < 0 || *port > 65535 || *threads < 1 || *threads > 1024 || *workers < 1 || *workers > 64 || *queue < 0) {
-    std::fprintf(stderr, "veneer serve: --port 0..65535, --threads 1..1024, --workers 1..64, --queue >= 0\n");
-    return 2;
-  }
   o.port = int(*port);
   o.threads = size_t(*threads);
   o.build_workers = size_t(*workers);

@@ -37,7 +37,8 @@ int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o)
     char* end = nullptr;
     double v = std::strtod(item.c_str(), &end);
     bool pct = end && *end == '%' && end[1] == '\0';
-    if (!end || end == item.c_str() || (!pct && *end != '\0') || v <= 0 || (pct && v > 100)) {
+    if (!end || end == item.c_str() || (!pct && *end != '\0') || !(v > 0) || (pct && v > 100) ||
+        (!pct && (std::floor(v) != v || v > 1e15))) {
       std::fprintf(stderr, "veneer simplify: bad level '%s' (use 50%% or a face count)\n", item.c_str());
       return 2;
     }
@@ -162,7 +163,8 @@ int run_simplify(int argc, char** argv) {
   core::DecimateOptions o;
   auto lambda = args.number("lambda", o.lambda), alpha = args.number("alpha", o.alpha),
        epsilon = args.number("epsilon", o.epsilon), angle = args.number("max-normal-angle", o.max_normal_angle_deg),
-       faces = args.number("faces", -1), ratio = args.number("ratio", -1),
+       faces = args.has("faces") ? args.whole("faces", 0, 1, 1e15) : std::optional<double>(-1),
+       ratio = args.number("ratio", -1),
        texture_weight = args.number("texture-weight", o.texture_weight),
        normal_weight = args.number("normal-weight", o.normal_weight),
        drop_below = args.number("drop-parts-below", o.drop_parts_below);
@@ -184,8 +186,10 @@ int run_simplify(int argc, char** argv) {
     std::fprintf(stderr, "veneer simplify: --texture-weight and --normal-weight must be >= 0\n");
     return 2;
   }
-  if (*lambda < 0 || *lambda > 1 || *alpha <= 0 || *epsilon < 0 || (args.has("ratio") && (*ratio <= 0 || *ratio > 1))) {
-    std::fprintf(stderr, "veneer simplify: --lambda must be in [0,1], --alpha > 0, --epsilon >= 0, --ratio in (0,1]\n");
+  if (!(*lambda >= 0 && *lambda <= 1) || !(*alpha > 0) || !(*epsilon >= 0) || !(*angle > 0 && *angle <= 180) ||
+      (args.has("ratio") && !(*ratio > 0 && *ratio <= 1))) {
+    std::fprintf(stderr, "veneer simplify: --lambda must be in [0,1], --alpha > 0, --epsilon >= 0, "
+                         "--max-normal-angle in (0,180], --ratio in (0,1]\n");
     return 2;
   }
   std::string weight = args.get_or("weight", "area");
@@ -204,6 +208,11 @@ int run_simplify(int argc, char** argv) {
   o.drop_parts_below = *drop_below;
   o.weight = weight == "area" ? core::DecimateOptions::Weight::kArea : core::DecimateOptions::Weight::kUniform;
 
+  if (!args.has("levels") && same_file(args.positional()[0], args.positional()[1])) {
+    std::fprintf(stderr, "veneer simplify: %s is the input; writing it would lose the original (choose another output)\n",
+                 args.positional()[1].c_str());
+    return 2;
+  }
   core::ImportOptions io;
   io.obj_texture = args.get_or("texture", "");
   auto in = core::import_file(args.positional()[0], io);
@@ -213,7 +222,7 @@ int run_simplify(int argc, char** argv) {
   }
   size_t n = in->mesh.triangle_count();
   if (args.has("levels")) return run_levels(args, *in, o);
-  o.target_faces = args.has("faces") ? size_t(std::max(0.0, *faces)) : size_t(std::llround(*ratio * double(n)));
+  o.target_faces = args.has("faces") ? size_t(*faces) : size_t(std::llround(*ratio * double(n)));
   ProgressBar bar("simplify");
   o.progress = [&](double f) {
     bar.update(f);

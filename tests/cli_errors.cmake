@@ -26,8 +26,12 @@ endif()
 file(WRITE "${OUT}/two-tetrahedra.obj"
   "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv 3 3 3\nv 3.01 3 3\nv 3 3.01 3\nv 3 3 3.01\n"
   "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\nf 5 7 6\nf 5 6 8\nf 5 8 7\nf 6 7 8\n")
+# so does a target that is not a whole count or a fraction in (0,1], and a NaN or infinite option
 foreach(bad "--faces;4;--drop-parts-below;-1" "--faces;4;--drop-parts-below;x" "--levels;50%;--drop-parts-below;0.02"
-            "--faces;4;--paper;--drop-parts-below;0.02")
+            "--faces;4;--paper;--drop-parts-below;0.02"
+            "--faces;0" "--faces;-5" "--faces;2.5" "--faces;1e20" "--ratio;nan" "--ratio;0" "--ratio;1.5"
+            "--ratio;0.5;--lambda;nan" "--ratio;0.5;--alpha;inf" "--ratio;0.5;--max-normal-angle;0"
+            "--levels;nan" "--levels;50%,1e30" "--levels;2.5")
   execute_process(COMMAND "${VENEER}" simplify "${OUT}/two-tetrahedra.obj" "${OUT}/out.glb" ${bad}
                   RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
   string(STRIP "${err}" err)
@@ -64,3 +68,25 @@ math(EXPR grid_twice "2 * ${grid_collapses}")
 if(NOT rc EQUAL 0 OR grid_collapses EQUAL 0 OR grid_twice LESS grid_removed OR grid_collapses GREATER grid_removed)
   message(FATAL_ERROR "simplify of a grid: expected between removed faces / 2 and removed faces collapses, got ${grid_collapses} for ${grid_in} -> ${grid_out}")
 endif()
+
+# writing over the input is refused before anything is written: the original stays as it was
+file(COPY "${OUT}/two-tetrahedra.obj" DESTINATION "${OUT}/keep")
+file(SHA256 "${OUT}/keep/two-tetrahedra.obj" before)
+foreach(cmd "simplify;--ratio;0.5" "convert")
+  execute_process(COMMAND "${VENEER}" ${cmd} "${OUT}/keep/two-tetrahedra.obj" "${OUT}/keep/../keep/two-tetrahedra.obj"
+                  RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
+  file(SHA256 "${OUT}/keep/two-tetrahedra.obj" after)
+  string(FIND "${err}" "is the input" named)
+  if(NOT rc EQUAL 2 OR named EQUAL -1 OR NOT before STREQUAL after)
+    message(FATAL_ERROR "veneer ${cmd} IN IN: expected exit 2, a message and the input untouched, got ${rc}: ${err}")
+  endif()
+endforeach()
+
+# serve's and build's counts are whole numbers in range
+foreach(bad "serve;--store;${OUT}/store;--port;nan" "serve;--store;${OUT}/store;--queue;1e30"
+            "serve;--store;${OUT}/store;--threads;2.5" "build;${OUT}/two-tetrahedra.obj;--store;${OUT}/store;--base-faces;1e30")
+  execute_process(COMMAND "${VENEER}" ${bad} RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
+  if(NOT rc EQUAL 2)
+    message(FATAL_ERROR "veneer ${bad}: expected exit 2, got ${rc}: ${err}")
+  endif()
+endforeach()
