@@ -121,13 +121,20 @@ async function showCatalogue() {
       img.src = url;
       img.alt = m.id;
       a.firstChild.replaceWith(img);
-      a.querySelector('b').textContent = (model.manifest.gltf.materials[0] || {}).name || m.id;
+      a.querySelector('b').textContent = modelLabel(model.manifest, m.id);
       a.title = m.id;
     } catch (e) {
       a.querySelector('.ph').textContent = 'no thumbnail: ' + e.message;
     }
   }
   window.viewer.catalogueReady = true;
+}
+
+// What a person calls a model: its first material's name (furniture exports name it after the
+// piece), else its id.
+function modelLabel(manifest, id) {
+  const materials = (manifest && manifest.gltf && manifest.gltf.materials) || [];
+  return (materials[0] && materials[0].name) || id;
 }
 
 // ---------------------------------------------------------------- model view
@@ -181,6 +188,8 @@ class View {
     model.addEventListener('error', (e) => showError(e.detail.error));
     await model.load();
     if (this.model !== model) return;
+    $('title').textContent = modelLabel(model.manifest, id);
+    $('title').title = id;
     $('level').max = String(model.totalSplits);
     $('level').value = '0';
     this.scene.add(model.object);

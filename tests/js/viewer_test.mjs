@@ -82,6 +82,10 @@ try {
         `base decoded ${baseInfo.model.base.toFixed(0)} ms, ${baseInfo.bytes} bytes)`);
     }
     if (baseInfo.state !== 'base') { fail(`${name}: the base did not load: ${errors.join('; ')}`); continue; }
+    // the page is titled like its catalogue card: the first material's name, else the id
+    const label = (manifest.gltf.materials[0] && manifest.gltf.materials[0].name) || e.id;
+    const title = await page.evaluate(() => document.getElementById('title').textContent);
+    if (title !== label) fail(`${name}: the page is titled '${title}', expected '${label}'`);
     const t0 = await withTimeout(page.evaluate(async () => {
       const v = window.viewer.view, m = v.model;
       const h0 = m.hash();
