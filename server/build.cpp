@@ -209,6 +209,7 @@ Status run_build(Store& store, const std::string& id, const std::function<bool(d
                          {"levels", levels},
                          {"batches", batches},
                          {"images", images}};
+  if (const std::string name = store.name(id); !name.empty()) info["name"] = name;
   Status st = store.write_json(id, "info.json", info);
   if (!st.is_ok()) return fail(st);
   st = store.write_json(id, "manifest.json", enc->manifest);  // last: the model is now visible

@@ -353,6 +353,7 @@ void post_model(Service::Impl& ctx, const Request& req, Response& res) {
     q.format = format_extension(format);
     st = ctx.store->set_status(id, q);
   }
+  if (st.is_ok() && !display_name(hint).empty()) st = ctx.store->set_name(id, display_name(hint));
   if (st.is_ok()) st = ctx.store->write_file(id, std::string("source.") + format_extension(format), bytes.data(), bytes.size());
   if (!st.is_ok()) return fail(res, st);
   if (ctx.builds->submit(id) == BuildQueue::Submit::kFull) {
@@ -375,6 +376,7 @@ void list_models(Service::Impl& ctx, const Request& req, Response& res) {
     nlohmann::json m = {{"id", ids[i]}, {"url", "/v1/models/" + ids[i]}};
     auto info = ctx.store->read_json(ids[i], "info.json");
     if (info.is_ok()) {
+      if ((*info)["name"].is_string()) m["name"] = (*info)["name"];
       m["faces"] = info->value("faces", size_t(0));
       m["batches"] = (*info)["batches"].is_array() ? (*info)["batches"].size() : 0;
     }
@@ -583,7 +585,7 @@ nlohmann::json openapi() {
         {"parameters", json::array({q("base_faces", "integer", "base mesh size (0: max(256, faces/100))"),
                                     q("paper", "boolean", "decimate with the paper's method"),
                                     q("batch_bytes", "integer", "target batch size"),
-                                    q("name", "string", "file name hint for format detection")})},
+                                    q("name", "string", "the file name: a hint for format detection, and the model's display name (without directories and extension; in the list and info.json)")})},
         {"requestBody", {{"required", true}, {"content", {{"application/octet-stream", json::object()}}}}},
         {"responses",
          {{"200", {{"description", "already built"}}},
@@ -592,7 +594,7 @@ nlohmann::json openapi() {
       {"get",
        {{"summary", "List built models"},
         {"parameters", json::array({q("page", "integer", "1-based"), q("per_page", "integer", "1..1000, default 50")})},
-        {"responses", {{"200", {{"description", "{models: [{id, url, faces, batches}], page, per_page, total}"}}}}}}}};
+        {"responses", {{"200", {{"description", "{models: [{id, url, name (when it has one), faces, batches}], page, per_page, total}"}}}}}}}};
   paths["/v1/models/{id}"] = {
       {"parameters", json::array({id_param})},
       {"get",

@@ -323,6 +323,47 @@ Status Store::set_status(const std::string& id, const ModelStatus& s) {
   return write_json(id, "status.json", j);
 }
 
+namespace {
+
+// Control characters dropped, at most 100 bytes (whole UTF-8 characters), spaces trimmed.
+std::string clean_name(const std::string& in) {
+  std::string out;
+  for (char c : in) {
+    const unsigned char u = static_cast<unsigned char>(c);
+    if (u >= 0x20 && u != 0x7f) out += c;
+  }
+  if (out.size() > 100) {
+    size_t cut = 100;
+    while (cut > 0 && (static_cast<unsigned char>(out[cut]) & 0xc0) == 0x80) --cut;  // not inside a character
+    out.resize(cut);
+  }
+  const size_t b = out.find_first_not_of(' '), e = out.find_last_not_of(' ');
+  return b == std::string::npos ? "" : out.substr(b, e - b + 1);
+}
+
+}  // namespace
+
+std::string display_name(const std::string& file_name) {
+  std::string base = file_name;
+  while (!base.empty() && (base.back() == '/' || base.back() == '\\')) base.pop_back();
+  const size_t slash = base.find_last_of("/\\");
+  if (slash != std::string::npos) base = base.substr(slash + 1);
+  const size_t dot = base.find_last_of('.');
+  if (dot != std::string::npos && dot > 0) base = base.substr(0, dot);
+  return clean_name(base);
+}
+
+std::string Store::name(const std::string& id) const {
+  auto bytes = read_file(id, "name.txt");
+  if (!bytes.is_ok() || bytes->size() > 400) return "";
+  return clean_name(std::string(bytes->begin(), bytes->end()));
+}
+
+Status Store::set_name(const std::string& id, const std::string& name) {
+  const std::string clean = clean_name(name);
+  return write_file(id, "name.txt", clean.data(), clean.size());
+}
+
 std::string Store::source_name(const std::string& id) const {
   for (const char* name : {"source.glb", "source.gltf", "source.obj", "source.zip"})
     if (exists(id, name)) return name;
@@ -334,7 +375,7 @@ Status Store::discard_outputs(const std::string& id) {
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator(model_dir(id), ec)) {
     std::string name = entry.path().filename().string();
-    if (name == "status.json" || starts_with(name, "source.")) continue;
+    if (name == "status.json" || name == "name.txt" || starts_with(name, "source.")) continue;
     std::error_code e;
     fs::remove_all(entry.path(), e);
     if (e) return io_error("cannot remove " + entry.path().string() + ": " + e.message());

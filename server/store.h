@@ -60,6 +60,11 @@ struct ModelStatus {
   std::string format;   // "glb", "gltf" or "obj": the source's extension
 };
 
+// What a person calls a model added from `file_name` (a path or an upload's name hint): its base
+// name without the extension, control characters dropped, at most 100 bytes (whole UTF-8
+// characters); "" when nothing is left.
+std::string display_name(const std::string& file_name);
+
 class Store {
  public:
   // Opens (creating when absent) the store at `root`, cleans it and lists unfinished builds.
@@ -91,7 +96,11 @@ class Store {
   Status set_status(const std::string& id, const ModelStatus& status);
   // "source.glb" etc., or "" when the model has no source.
   std::string source_name(const std::string& id) const;
-  // Removes every file but the source and status.json (before a rebuild, after a failure).
+  // The model's display name (name.txt, written when it was first added), or "" when it has none.
+  std::string name(const std::string& id) const;
+  Status set_name(const std::string& id, const std::string& name);
+  // Removes every file but the source, name.txt and status.json (before a rebuild, after a
+  // failure).
   Status discard_outputs(const std::string& id);
   // Deletes the model directory (renamed away first, so it disappears at once).
   Status remove(const std::string& id);

@@ -109,7 +109,8 @@ async function showCatalogue() {
     a.className = 'card';
     a.href = `#/model/${m.id}`;
     a.dataset.id = m.id;
-    a.innerHTML = `<div class="ph"></div><div class="meta"><b>${m.id}</b>${m.faces ?? '?'} faces, ${m.batches ?? '?'} batches</div>`;
+    a.innerHTML = `<div class="ph"></div><div class="meta"><b></b>${Number.isFinite(m.faces) ? m.faces : '?'} faces, ${Number.isFinite(m.batches) ? m.batches : '?'} batches</div>`;
+    a.querySelector('b').textContent = m.name || m.id; // a name is the uploader's text: never markup
     grid.appendChild(a);
     return { a, m };
   });
@@ -121,7 +122,7 @@ async function showCatalogue() {
       img.src = url;
       img.alt = m.id;
       a.firstChild.replaceWith(img);
-      a.querySelector('b').textContent = modelLabel(model.manifest, m.id);
+      a.querySelector('b').textContent = m.name || modelLabel(model.manifest, m.id);
       a.title = m.id;
     } catch (e) {
       a.querySelector('.ph').textContent = 'no thumbnail: ' + e.message;
@@ -130,8 +131,8 @@ async function showCatalogue() {
   window.viewer.catalogueReady = true;
 }
 
-// What a person calls a model: its first material's name (furniture exports name it after the
-// piece), else its id.
+// What a person calls a model without a stored name (one built before names were kept): its first
+// material's name (furniture exports often name it after the piece), else its id.
 function modelLabel(manifest, id) {
   const materials = (manifest && manifest.gltf && manifest.gltf.materials) || [];
   return (materials[0] && materials[0].name) || id;
@@ -190,6 +191,10 @@ class View {
     if (this.model !== model) return;
     $('title').textContent = modelLabel(model.manifest, id);
     $('title').title = id;
+    // the store's name for it (its file name), when it has one
+    fetch(`/v1/models/${id}/info`).then((r) => (r.ok ? r.json() : null)).then((info) => {
+      if (info && typeof info.name === 'string' && info.name && this.model === model) $('title').textContent = info.name;
+    }).catch(() => {});
     $('level').max = String(model.totalSplits);
     $('level').value = '0';
     this.scene.add(model.object);

@@ -59,6 +59,12 @@ try {
   await page.screenshot({ path: path.join(out, 'catalogue.png') });
   console.log(`catalogue: ${thumbs} thumbnails for ${entries.length} models`);
   if (thumbs !== entries.length) fail(`catalogue shows ${thumbs} thumbnails, expected ${entries.length}`);
+  // each card is named after the file it was built from
+  const labels = await page.evaluate(() => [...document.querySelectorAll('.card b')].map((b) => b.textContent));
+  for (const e of entries) {
+    const stem = path.basename(e.file).replace(/\.[a-z]+$/, '');
+    if (!labels.includes(stem)) fail(`catalogue cards ${JSON.stringify(labels)} do not name ${stem}`);
+  }
 
   for (const e of entries) {
     const name = path.basename(e.file).replace(/\.[a-z]+$/, '');
@@ -82,10 +88,14 @@ try {
         `base decoded ${baseInfo.model.base.toFixed(0)} ms, ${baseInfo.bytes} bytes)`);
     }
     if (baseInfo.state !== 'base') { fail(`${name}: the base did not load: ${errors.join('; ')}`); continue; }
-    // the page is titled like its catalogue card: the first material's name, else the id
-    const label = (manifest.gltf.materials[0] && manifest.gltf.materials[0].name) || e.id;
-    const title = await page.evaluate(() => document.getElementById('title').textContent);
-    if (title !== label) fail(`${name}: the page is titled '${title}', expected '${label}'`);
+    // the page is titled like its catalogue card: the stored name (the built file's), else the
+    // first material's name, else the id
+    const info = readJson(path.join(e.dir, 'info.json'));
+    const label = info.name || (manifest.gltf.materials[0] && manifest.gltf.materials[0].name) || e.id;
+    if (info.name !== name) fail(`${name}: info.json names the model '${info.name}'`);
+    const titled = await page.waitForFunction((l) => document.getElementById('title').textContent === l, label, { timeout: 10000 })
+      .then(() => true, () => false);
+    if (!titled) fail(`${name}: the page is titled '${await page.evaluate(() => document.getElementById('title').textContent)}', expected '${label}'`);
     const t0 = await withTimeout(page.evaluate(async () => {
       const v = window.viewer.view, m = v.model;
       const h0 = m.hash();

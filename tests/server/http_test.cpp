@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <map>
 #include <fstream>
 #include <limits>
 
@@ -271,6 +272,38 @@ TEST(Http, UploadBuildStreamAndRebuildEqualsLodGlb) {
   EXPECT_EQ(opt->status, 202);
   EXPECT_NE(test::json_of(opt)["id"], test::json_of(post_model(c, cases[0].bytes))["id"]);
   EXPECT_EQ(post_model(c, cases[0].bytes, "?base_faces=lots")->status, 400);
+}
+
+TEST(Http, UploadsAreNamedAfterTheirFileName) {
+  test::TempDir dir;
+  RunningServer srv(options_for(dir));
+  auto c = srv.client();
+  // ?name= is the upload's file name: its base name without the extension names the model in
+  // the list and in info.json; control characters are dropped; without it there is no name
+  struct Case {
+    std::vector<uint8_t> bytes;
+    std::string query, name;
+  };
+  const std::vector<Case> cases = {{*core::export_glb(test::make_grid(6)), "?name=..%2F..%2FMy%20Chair.glb", "My Chair"},
+                                   {*core::export_glb(test::make_grid(7)), "?name=sofa%0A%1B3.glb", "sofa3"},
+                                   {*core::export_glb(test::make_grid(8)), "", ""}};
+  std::map<std::string, std::string> expected;
+  for (const Case& cs : cases) {
+    auto r = post_model(c, cs.bytes, cs.query);
+    ASSERT_TRUE(r && r->status == 202) << (r ? r->body : "no answer");
+    const std::string id = test::json_of(r)["id"];
+    ASSERT_EQ(test::wait_built(c, id), 200);
+    expected[id] = cs.name;
+    json info = json::parse(c.Get(("/v1/models/" + id + "/info").c_str())->body);
+    EXPECT_EQ(info.value("name", ""), cs.name) << cs.query;
+  }
+  json list = json::parse(c.Get("/v1/models")->body);
+  ASSERT_EQ(list["models"].size(), cases.size());
+  for (const json& m : list["models"]) {
+    const std::string id = m["id"];
+    EXPECT_EQ(m.value("name", ""), expected[id]) << id;
+    EXPECT_EQ(m.contains("name"), !expected[id].empty()) << id;
+  }
 }
 
 TEST(Http, EtagsRangesAndCacheHeaders) {

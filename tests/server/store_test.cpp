@@ -180,6 +180,36 @@ TEST(Store, BuildOptionsHaveOneCanonicalString) {
   EXPECT_FALSE(server::parse_build_options("v2;base=0").is_ok());
 }
 
+TEST(Store, DisplayNamesComeFromFileNamesAndSurviveARebuild) {
+  EXPECT_EQ(server::display_name("/models/chairs/Sheen Chair.gltf"), "Sheen Chair");
+  EXPECT_EQ(server::display_name("C:\\uploads\\stool.glb"), "stool");
+  EXPECT_EQ(server::display_name("catalogue/sofa_03/"), "sofa_03");  // a folder
+  EXPECT_EQ(server::display_name("archive.tar.zip"), "archive.tar");
+  EXPECT_EQ(server::display_name(".hidden"), ".hidden");
+  EXPECT_EQ(server::display_name("  a\x01\x7f\tb .obj"), "ab");
+  EXPECT_EQ(server::display_name(""), "");
+  // at most 100 bytes, cut between UTF-8 characters (each "\xc3\xa9" is one)
+  std::string long_name;
+  for (int i = 0; i < 80; ++i) long_name += "\xc3\xa9";
+  const std::string cut = server::display_name(long_name + ".glb");
+  EXPECT_EQ(cut.size(), 100u);
+  EXPECT_EQ(cut, long_name.substr(0, 100));
+
+  test::TempDir dir;
+  auto store = Store::open(dir.path + "/s");
+  ASSERT_TRUE(store.is_ok());
+  Store& s = **store;
+  const std::string id(32, 'a');
+  ASSERT_TRUE(s.create_model(id).is_ok());
+  EXPECT_EQ(s.name(id), "");
+  ASSERT_TRUE(s.set_name(id, "Wicker\nChair").is_ok());
+  EXPECT_EQ(s.name(id), "WickerChair");
+  ASSERT_TRUE(s.write_file(id, "info.json", "{}", 2).is_ok());
+  ASSERT_TRUE(s.discard_outputs(id).is_ok());  // what a rebuild does first
+  EXPECT_FALSE(s.exists(id, "info.json"));
+  EXPECT_EQ(s.name(id), "WickerChair");
+}
+
 TEST(Store, ByteSizesParse) {
   EXPECT_EQ(*server::parse_byte_size("512MB"), size_t(512) << 20);
   EXPECT_EQ(*server::parse_byte_size("1g"), size_t(1) << 30);
