@@ -129,7 +129,7 @@ int run_eval(int argc, char** argv) {
     nlohmann::json j = core::to_json(*report);
     j["reference"] = ref_path;
     j["candidate"] = cand_path;
-    std::printf("%s\n", j.dump(2).c_str());
+    std::printf("%s\n", j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
   } else {
     print_table(*report, ref_path, cand_path);
   }

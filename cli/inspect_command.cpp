@@ -151,7 +151,7 @@ int run_inspect(int argc, char** argv) {
     return 1;
   }
   json j = describe(*asset);
-  if (args.has("json")) std::printf("%s\n", j.dump(2).c_str());
+  if (args.has("json")) std::printf("%s\n", j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
   else print_text(j);
   return 0;
 }

@@ -108,7 +108,9 @@ Result<core::Asset> import_upload(const std::vector<uint8_t>& bytes, core::FileF
   return a;
 }
 
-Status run_build(Store& store, const std::string& id, const std::function<bool(double)>& progress) {
+namespace {
+
+Status build_unguarded(Store& store, const std::string& id, const std::function<bool(double)>& progress) {
   ModelStatus s = store.status(id);
   if (s.state == ModelState::kReady) return Status::ok();
   auto report = [&](double f) { return progress ? progress(f) : true; };
@@ -218,6 +220,30 @@ Status run_build(Store& store, const std::string& id, const std::function<bool(d
   (void)r;
   report(1.0);
   return Status::ok();
+}
+
+}  // namespace
+
+Status run_build(Store& store, const std::string& id, const std::function<bool(double)>& progress) {
+  try {
+    return build_unguarded(store, id, progress);
+  } catch (const std::exception& e) {
+    // a bug or an exhausted machine fails this model's build, never the server
+    Status st(StatusCode::kInternal, std::string("build failed: ") + e.what());
+    try {
+      Status d = store.discard_outputs(id);
+      (void)d;
+      ModelStatus f = store.status(id);
+      f.state = ModelState::kFailed;
+      f.code = status_code_name(st.code());
+      f.reason = st.message();
+      Status w = store.set_status(id, f);
+      (void)w;
+    } catch (const std::exception&) {
+      // the status stays as it was: the build is retried at the next start
+    }
+    return st;
+  }
 }
 
 BuildQueue::BuildQueue(Store& store, size_t workers, size_t capacity) : store_(store), capacity_(capacity) {

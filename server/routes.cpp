@@ -82,9 +82,15 @@ int http_status_for_code_name(const std::string& name) {
   return 500;
 }
 
+// Strings from uploads (names, importer messages quoting their bytes) may not be UTF-8: JSON
+// out replaces such bytes (U+FFFD) instead of throwing.
+std::string json_text(const nlohmann::json& j, int indent = -1) {
+  return j.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 void send_json(Response& res, int status, const nlohmann::json& j) {
   res.status = status;
-  res.set_content(j.dump(), "application/json");
+  res.set_content(json_text(j), "application/json");
 }
 
 void fail(Response& res, int status, const std::string& code, const std::string& message) {
@@ -647,7 +653,7 @@ nlohmann::json openapi() {
 }
 
 void get_openapi(Service::Impl&, const Request&, Response& res) {
-  static const std::string doc = openapi().dump(1);
+  static const std::string doc = json_text(openapi(), 1);
   res.set_header("Cache-Control", "no-cache");
   res.set_content(doc, "application/json");
 }
@@ -823,7 +829,7 @@ void install_routes(Service::Impl& ctx) {
                                               : "request refused (" + std::to_string(res.status) + ")";
     if (res.status == 413 && req.get_header_value("Content-Type") == "application/x-www-form-urlencoded")
       message = "form-encoded bodies are limited to 8 KB: send the file as Content-Type: application/octet-stream";
-    res.set_content(nlohmann::json{{"code", code}, {"message", message}}.dump(), "application/json");
+    res.set_content(json_text(nlohmann::json{{"code", code}, {"message", message}}), "application/json");
     return httplib::Server::HandlerResponse::Handled;
   }));
   svr.set_exception_handler([](const Request&, Response& res, std::exception_ptr) {

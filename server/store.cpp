@@ -262,7 +262,8 @@ Status Store::write_file(const std::string& id, const std::string& rel, const vo
 }
 
 Status Store::write_json(const std::string& id, const std::string& rel, const nlohmann::json& j) {
-  std::string s = j.dump(1);
+  // names and messages from uploads may hold bytes that are not UTF-8: replaced, never a throw
+  std::string s = j.dump(1, ' ', false, nlohmann::json::error_handler_t::replace);
   s += "\n";
   return write_file(id, rel, s.data(), s.size());
 }
@@ -325,12 +326,36 @@ Status Store::set_status(const std::string& id, const ModelStatus& s) {
 
 namespace {
 
-// Control characters dropped, at most 100 bytes (whole UTF-8 characters), spaces trimmed.
+// Length of the well-formed UTF-8 character at s[i] (RFC 3629: no overlong forms, surrogates or
+// code points above U+10FFFF), 0 when it is not one.
+size_t utf8_length(const std::string& s, size_t i) {
+  auto at = [&](size_t k) { return i + k < s.size() ? static_cast<unsigned char>(s[i + k]) : 0u; };
+  auto cont = [&](size_t k, unsigned lo = 0x80, unsigned hi = 0xbf) { return at(k) >= lo && at(k) <= hi; };
+  const unsigned c = at(0);
+  if (c < 0x80) return 1;
+  if (c >= 0xc2 && c <= 0xdf) return cont(1) ? 2 : 0;
+  if (c == 0xe0) return cont(1, 0xa0) && cont(2) ? 3 : 0;
+  if ((c >= 0xe1 && c <= 0xec) || c == 0xee || c == 0xef) return cont(1) && cont(2) ? 3 : 0;
+  if (c == 0xed) return cont(1, 0x80, 0x9f) && cont(2) ? 3 : 0;
+  if (c == 0xf0) return cont(1, 0x90) && cont(2) && cont(3) ? 4 : 0;
+  if (c >= 0xf1 && c <= 0xf3) return cont(1) && cont(2) && cont(3) ? 4 : 0;
+  if (c == 0xf4) return cont(1, 0x80, 0x8f) && cont(2) && cont(3) ? 4 : 0;
+  return 0;
+}
+
+// Well-formed UTF-8 only (JSON needs it), control characters dropped, at most 100 bytes (whole
+// characters), spaces trimmed.
 std::string clean_name(const std::string& in) {
   std::string out;
-  for (char c : in) {
-    const unsigned char u = static_cast<unsigned char>(c);
-    if (u >= 0x20 && u != 0x7f) out += c;
+  for (size_t i = 0; i < in.size();) {
+    const size_t n = utf8_length(in, i);
+    if (n == 0) {
+      ++i;  // a stray byte
+      continue;
+    }
+    const unsigned char u = static_cast<unsigned char>(in[i]);
+    if (n > 1 || (u >= 0x20 && u != 0x7f)) out.append(in, i, n);
+    i += n;
   }
   if (out.size() > 100) {
     size_t cut = 100;

@@ -285,7 +285,7 @@ TEST(Http, UploadsAreNamedAfterTheirFileName) {
     std::string query, name;
   };
   const std::vector<Case> cases = {{*core::export_glb(test::make_grid(6)), "?name=..%2F..%2FMy%20Chair.glb", "My Chair"},
-                                   {*core::export_glb(test::make_grid(7)), "?name=sofa%0A%1B3.glb", "sofa3"},
+                                   {*core::export_glb(test::make_grid(7)), "?name=sofa%0A%1B3%FF.glb", "sofa3"},
                                    {*core::export_glb(test::make_grid(8)), "", ""}};
   std::map<std::string, std::string> expected;
   for (const Case& cs : cases) {
@@ -304,6 +304,37 @@ TEST(Http, UploadsAreNamedAfterTheirFileName) {
     EXPECT_EQ(m.value("name", ""), expected[id]) << id;
     EXPECT_EQ(m.contains("name"), !expected[id].empty()) << id;
   }
+}
+
+TEST(Http, BytesThatAreNotUtf8NeverBreakTheJsonOrTheServer) {
+  test::TempDir dir;
+  RunningServer srv(options_for(dir));
+  auto c = srv.client();
+  // an OBJ's material and group names are raw bytes: the model builds, and every JSON answer
+  // (list, info, manifest) stays valid JSON, with U+FFFD for what is not UTF-8
+  const std::string obj = "g part\xff\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nusemtl wood\xc3\x28\xfe\nf 1 2 3\nf 2 4 3\n";
+  auto r = post_model(c, bytes_of(obj), "?name=chair.obj");
+  ASSERT_TRUE(r && r->status == 202) << (r ? r->body : "no answer");
+  const std::string id = test::json_of(r)["id"];
+  ASSERT_EQ(test::wait_built(c, id), 200);
+  for (const std::string& url : std::vector<std::string>{"/v1/models", "/v1/models/" + id, "/v1/models/" + id + "/info"}) {
+    auto g = c.Get(url.c_str());
+    ASSERT_TRUE(g && g->status == 200) << url;
+    EXPECT_FALSE(json::parse(g->body, nullptr, false).is_discarded()) << url;
+  }
+  const json manifest = json::parse(c.Get(("/v1/models/" + id).c_str())->body);
+  EXPECT_NE(manifest.dump().find("wood\xef\xbf\xbd"), std::string::npos) << manifest.dump();
+  auto lod = c.Get(("/v1/models/" + id + "/lod.glb?ratio=1").c_str());
+  ASSERT_TRUE(lod && lod->status == 200) << (lod ? lod->body : "");
+  EXPECT_TRUE(core::import_memory(bytes_of(lod->body), core::FileFormat::kGlb, {}).is_ok());
+  // a glTF whose JSON is not UTF-8 is refused by the importer: 422 with its message, not a 500
+  auto bad = post_model(c, bytes_of("{\"asset\": {\"version\": \"2.0\"}, \"meshes\": [{\"name\": \"\xff\xfe\"}]}"), "?name=x.gltf");
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 422) << bad->body;
+  EXPECT_FALSE(json::parse(bad->body, nullptr, false).is_discarded()) << bad->body;
+  auto health = c.Get("/healthz");
+  ASSERT_TRUE(health);
+  EXPECT_EQ(health->status, 200);
 }
 
 TEST(Http, EtagsRangesAndCacheHeaders) {

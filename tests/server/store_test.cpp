@@ -188,6 +188,9 @@ TEST(Store, DisplayNamesComeFromFileNamesAndSurviveARebuild) {
   EXPECT_EQ(server::display_name(".hidden"), ".hidden");
   EXPECT_EQ(server::display_name("  a\x01\x7f\tb .obj"), "ab");
   EXPECT_EQ(server::display_name(""), "");
+  // names go into JSON: only well-formed UTF-8 is kept (stray, overlong and surrogate bytes go)
+  EXPECT_EQ(server::display_name("\xff\xfe" "ch\xc3" "air\xc0\xaf\xed\xa0\x80.glb"), "chair");
+  EXPECT_EQ(server::display_name("caf\xc3\xa9 \xe2\x82\xac \xf0\x9f\x9b\x8b.glb"), "caf\xc3\xa9 \xe2\x82\xac \xf0\x9f\x9b\x8b");
   // at most 100 bytes, cut between UTF-8 characters (each "\xc3\xa9" is one)
   std::string long_name;
   for (int i = 0; i < 80; ++i) long_name += "\xc3\xa9";
