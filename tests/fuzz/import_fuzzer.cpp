@@ -1,9 +1,12 @@
 // libFuzzer target: the upload importer (GLB, glTF, OBJ, zip) on arbitrary bytes, as the server
-// reads uploads (no external files). Seeds: tests/data/models and the bad-input corpus.
+// reads uploads (no external files), then writes what it accepted as a GLB, as a build does (names
+// from an OBJ are raw bytes: the JSON must still come out). Seeds: tests/data/models and the
+// bad-input corpus.
 #include <cstddef>
 #include <cstdint>
 #include <vector>
 
+#include "core/io/export.h"
 #include "core/io/import.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -19,5 +22,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       if (w >= m.wedge_count()) __builtin_trap();  // an accepted asset must be consistent
   for (uint32_t p : m.wedge_position)
     if (p >= m.position_count()) __builtin_trap();
+  if (m.triangle_count() <= 4096) {  // an uncaught exception here is a crash the fuzzer reports
+    auto glb = veneer::core::export_glb(*a);
+    (void)glb;
+  }
   return 0;
 }
