@@ -176,6 +176,8 @@ int run_report(int argc, char** argv) {
   std::ofstream(dir + "/rms.svg") << svg_plot(rows, asset->mesh.triangle_count());
 
   std::string name = in.substr(in.find_last_of('/') + 1);
+  std::string html_name;  // a file may be called anything: text in the page, never markup
+  for (char c : name) html_name += c == '<' ? "&lt;" : c == '>' ? "&gt;" : c == '&' ? "&amp;" : c == '\'' ? "&#39;" : std::string(1, c);
   std::ostringstream md, html;
   char line[512];
   md << "# " << name << ": levels of detail\n\n"
@@ -184,10 +186,10 @@ int run_report(int argc, char** argv) {
      << eo.width << "x" << eo.height << ", luma 0..255. Error: geometric, of the bounding-box diagonal.\n\n"
      << "| level | faces | wedges | splits | GLB bytes | Draco GLB bytes | error | RMS unlit | RMS lit |\n"
      << "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
-  html << "<!doctype html><meta charset='utf-8'><title>" << name << " levels</title>"
+  html << "<!doctype html><meta charset='utf-8'><title>" << html_name << " levels</title>"
        << "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse}td,th{padding:4px 10px;"
        << "border-bottom:1px solid #ddd;text-align:right}th:first-child,td:first-child{text-align:left}</style>"
-       << "<h1>" << name << ": levels of detail</h1><p>" << pm->splits.size() << " vertex splits; RMS from veneer eval ("
+       << "<h1>" << html_name << ": levels of detail</h1><p>" << pm->splits.size() << " vertex splits; RMS from veneer eval ("
        << eo.views << " views, " << eo.width << "x" << eo.height << ").</p>"
        << "<table><tr><th>level</th><th>faces</th><th>wedges</th><th>splits</th><th>GLB bytes</th><th>Draco GLB bytes</th>"
        << "<th>error</th><th>RMS unlit</th><th>RMS lit</th></tr>";
