@@ -5,8 +5,10 @@
 //                                          {"state": "queued"|"running"|"failed", "progress": 0..1,
 //                                           "code": ..., "reason": ..., "options": ..., "format": ...}
 //   STORE/models/<id>/source.<glb|gltf|obj> the uploaded bytes, so a build resumes after a restart
+//   STORE/models/<id>/name.txt             the display name (display_name() of the file's name),
+//                                          when the upload or veneer build gave one
 //   STORE/models/<id>/base.vnb, batch-00000.vns, ..., textures/<name>   (proto/proto.h)
-//   STORE/models/<id>/info.json            the server's index: level table, batch split counts
+//   STORE/models/<id>/info.json            the server's index: name, level table, batch split counts
 //   STORE/models/<id>/lod-<key>.glb        materialized levels (a cache; safe to delete)
 //   STORE/models/<id>/manifest.json        written LAST: its presence means the model is complete
 //
