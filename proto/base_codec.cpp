@@ -170,8 +170,8 @@ Topology topology_from_base(const core::Mesh& m, const Quantization& q, size_t m
     for (int d = 0; d < 3; ++d) t.position[p][size_t(d)] = q.position.quantize(m.positions[p][size_t(d)], d);
   t.wedge_position = m.wedge_position;
   t.wedge_attributes.resize(m.wedge_count() * t.attribute_stride);
-  for (size_t w = 0; w < m.wedge_count(); ++w) {
-    int32_t* a = &t.wedge_attributes[w * t.attribute_stride];
+  for (size_t w = 0; t.attribute_stride > 0 && w < m.wedge_count(); ++w) {  // none to copy without attributes
+    int32_t* a = t.wedge_attributes.data() + w * t.attribute_stride;
     size_t k = 0;
     for (size_t s = 0; s < m.uv.size(); ++s)
       for (int d = 0; d < 2; ++d) a[k++] = q.uv[s].quantize(m.uv[s][w][size_t(d)], d);
