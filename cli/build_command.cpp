@@ -146,7 +146,7 @@ int run_build(int argc, char** argv) {
     q.format = server::format_extension(src->second);
     Status st = s.create_model(id);
     if (st.is_ok()) st = s.set_status(id, q);
-    if (st.is_ok() && !server::display_name(in).empty()) st = s.set_name(id, server::display_name(in));
+    if (const std::string name = server::display_name(in); st.is_ok() && !name.empty()) st = s.set_name(id, name);
     if (st.is_ok()) st = s.write_file(id, std::string("source.") + q.format, src->first.data(), src->first.size());
     if (!st.is_ok()) {
       std::printf("FAILED  %s: %s\n", in.c_str(), st.message().c_str());

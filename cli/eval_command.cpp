@@ -6,6 +6,7 @@
 
 #include "cli/cli_util.h"
 #include "cli/commands.h"
+#include "core/json_text.h"
 #include "core/io/import.h"
 #include "core/render/eval.h"
 
@@ -129,7 +130,7 @@ int run_eval(int argc, char** argv) {
     nlohmann::json j = core::to_json(*report);
     j["reference"] = ref_path;
     j["candidate"] = cand_path;
-    std::printf("%s\n", j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
+    std::printf("%s\n", core::json_text(j, 2).c_str());
   } else {
     print_table(*report, ref_path, cand_path);
   }

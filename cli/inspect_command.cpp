@@ -6,6 +6,7 @@
 #include "cli/commands.h"
 #include "core/io/image_info.h"
 #include "core/io/import.h"
+#include "core/json_text.h"
 #include "core/mesh_query.h"
 
 namespace veneer::cli {
@@ -151,7 +152,7 @@ int run_inspect(int argc, char** argv) {
     return 1;
   }
   json j = describe(*asset);
-  if (args.has("json")) std::printf("%s\n", j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
+  if (args.has("json")) std::printf("%s\n", core::json_text(j, 2).c_str());
   else print_text(j);
   return 0;
 }

@@ -11,6 +11,7 @@
 #include "core/decimate.h"
 #include "core/io/export.h"
 #include "core/io/import.h"
+#include "core/json_text.h"
 #include "core/progressive.h"
 #include "core/render/eval.h"
 
@@ -116,7 +117,7 @@ int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o)
     std::printf("  %s\n", path.c_str());
     rows.push_back(row);
   }
-  if (args.has("json")) std::printf("%s\n", rows.dump(2, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
+  if (args.has("json")) std::printf("%s\n", core::json_text(rows, 2).c_str());
   return 0;
 }
 
@@ -252,7 +253,7 @@ int run_simplify(int argc, char** argv) {
                         {"seconds", secs}, {"seam_edges_in", r->seam_edges_in}, {"seam_edges_out", r->seam_edges_out},
                         {"max_error", r->max_error}, {"mean_error", r->mean_error}, {"collapses", r->collapse_count},
                         {"parts_dropped", r->parts_dropped}, {"faces_dropped", r->faces_dropped}};
-    std::printf("%s\n", j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
+    std::printf("%s\n", core::json_text(j, 2).c_str());
     return 0;
   }
   std::printf("%s -> %s (%s mode)\n", args.positional()[0].c_str(), args.positional()[1].c_str(), o.paper ? "paper" : "default");

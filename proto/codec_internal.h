@@ -27,7 +27,7 @@ Topology topology_from_base(const core::Mesh& base, const Quantization& q, size_
 // Per-field bit counters, filled when the encoder is asked to measure.
 struct FieldBits {
   double vertex = 0, connectivity = 0, geometry = 0, attributes = 0, error = 0;
-  double normals = 0;  // the part of `attributes` that codes normal components
+  double normals = 0;  // the rows' normal components, counted apart from `attributes` (BatchStats adds them back)
 };
 
 // Encodes splits [first, last) of `quantized` into one batch, advancing `topology` (which must be

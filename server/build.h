@@ -61,6 +61,8 @@ Result<core::Asset> import_upload(const std::vector<uint8_t>& bytes, core::FileF
 // Runs one build of a model whose directory holds source.<ext> and status.json. `progress`
 // (may be empty) is called with 0..1 and returns false to cancel: a cancelled build goes back to
 // "queued" on disk (it resumes at the next start); any other error writes the failed status.
+// An exception (a bug, memory exhausted) is caught: that model fails with kInternal, the caller
+// goes on.
 Status run_build(Store& store, const std::string& id, const std::function<bool(double)>& progress);
 
 class BuildQueue {

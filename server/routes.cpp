@@ -34,6 +34,7 @@
 
 #include <zlib.h>
 
+#include "core/json_text.h"
 #include "core/io/import.h"
 #include "server/hash.h"
 #include "server/lod.h"
@@ -82,15 +83,9 @@ int http_status_for_code_name(const std::string& name) {
   return 500;
 }
 
-// Strings from uploads (names, importer messages quoting their bytes) may not be UTF-8: JSON
-// out replaces such bytes (U+FFFD) instead of throwing.
-std::string json_text(const nlohmann::json& j, int indent = -1) {
-  return j.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
-}
-
 void send_json(Response& res, int status, const nlohmann::json& j) {
   res.status = status;
-  res.set_content(json_text(j), "application/json");
+  res.set_content(core::json_text(j), "application/json");
 }
 
 void fail(Response& res, int status, const std::string& code, const std::string& message) {
@@ -359,7 +354,7 @@ void post_model(Service::Impl& ctx, const Request& req, Response& res) {
     q.format = format_extension(format);
     st = ctx.store->set_status(id, q);
   }
-  if (st.is_ok() && !display_name(hint).empty()) st = ctx.store->set_name(id, display_name(hint));
+  if (const std::string name = display_name(hint); st.is_ok() && !name.empty()) st = ctx.store->set_name(id, name);
   if (st.is_ok()) st = ctx.store->write_file(id, std::string("source.") + format_extension(format), bytes.data(), bytes.size());
   if (!st.is_ok()) return fail(res, st);
   if (ctx.builds->submit(id) == BuildQueue::Submit::kFull) {
@@ -653,7 +648,7 @@ nlohmann::json openapi() {
 }
 
 void get_openapi(Service::Impl&, const Request&, Response& res) {
-  static const std::string doc = json_text(openapi(), 1);
+  static const std::string doc = core::json_text(openapi(), 1);
   res.set_header("Cache-Control", "no-cache");
   res.set_content(doc, "application/json");
 }
@@ -829,7 +824,7 @@ void install_routes(Service::Impl& ctx) {
                                               : "request refused (" + std::to_string(res.status) + ")";
     if (res.status == 413 && req.get_header_value("Content-Type") == "application/x-www-form-urlencoded")
       message = "form-encoded bodies are limited to 8 KB: send the file as Content-Type: application/octet-stream";
-    res.set_content(json_text(nlohmann::json{{"code", code}, {"message", message}}), "application/json");
+    res.set_content(core::json_text(nlohmann::json{{"code", code}, {"message", message}}), "application/json");
     return httplib::Server::HandlerResponse::Handled;
   }));
   svr.set_exception_handler([](const Request&, Response& res, std::exception_ptr) {

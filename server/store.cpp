@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <random>
 
+#include "core/json_text.h"
 #include "server/hash.h"
 
 namespace fs = std::filesystem;
@@ -262,8 +263,7 @@ Status Store::write_file(const std::string& id, const std::string& rel, const vo
 }
 
 Status Store::write_json(const std::string& id, const std::string& rel, const nlohmann::json& j) {
-  // names and messages from uploads may hold bytes that are not UTF-8: replaced, never a throw
-  std::string s = j.dump(1, ' ', false, nlohmann::json::error_handler_t::replace);
+  std::string s = core::json_text(j, 1);  // names from uploads need not be UTF-8
   s += "\n";
   return write_file(id, rel, s.data(), s.size());
 }

@@ -63,8 +63,9 @@ struct ModelStatus {
 };
 
 // What a person calls a model added from `file_name` (a path or an upload's name hint): its base
-// name without the extension, control characters dropped, at most 100 bytes (whole UTF-8
-// characters); "" when nothing is left.
+// name without the extension, keeping well-formed UTF-8 only (stray, overlong and surrogate
+// bytes dropped) without control characters, at most 100 bytes (whole characters), spaces
+// trimmed; "" when nothing is left. name() and set_name() clean the same way.
 std::string display_name(const std::string& file_name);
 
 class Store {

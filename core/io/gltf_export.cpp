@@ -11,6 +11,7 @@
 
 #include "core/io/export.h"
 #include "core/io/export_internal.h"
+#include "core/json_text.h"
 
 namespace veneer::core {
 namespace {
@@ -328,7 +329,7 @@ Result<std::vector<uint8_t>> export_glb(const Asset& asset, const ExportOptions&
   auto built = build(asset, options, true, {});
   if (!built.is_ok()) return built.status();
   Builder& b = *built;
-  std::string j = b.doc.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);  // OBJ names need not be UTF-8
+  std::string j = json_text(b.doc);  // OBJ names need not be UTF-8
   while (j.size() % 4) j.push_back(' ');
   size_t total = 12 + 8 + j.size() + (b.bin.empty() ? 0 : 8 + b.bin.size());
   if (total > 0xffffffffu) return too_large("the GLB would be larger than 4 GiB");
@@ -364,7 +365,7 @@ Status export_file(const Asset& asset, const std::string& path, const ExportOpti
   VENEER_RETURN_IF_ERROR(write_bytes(dir + stem + ".bin", b.bin.data(), b.bin.size()));
   for (size_t i = 0; i < asset.images.size(); ++i)
     VENEER_RETURN_IF_ERROR(write_bytes(dir + names[i], asset.images[i].bytes.data(), asset.images[i].bytes.size()));
-  std::string j = b.doc.dump(2, ' ', false, nlohmann::json::error_handler_t::replace);
+  std::string j = json_text(b.doc, 2);
   return write_bytes(path, j.data(), j.size());
 }
 
