@@ -4,6 +4,7 @@
 #include <cmath>
 #include <regex>
 
+#include "core/io/image_preview.h"
 #include "proto/codec_internal.h"
 
 namespace veneer::proto {
@@ -15,6 +16,10 @@ std::string texture_file_name(const core::Image& image, size_t index) {
   const std::string& m = image.mime_type;
   const char* ext = m == "image/png" ? ".png" : m == "image/jpeg" ? ".jpg" : m == "image/webp" ? ".webp" : m == "image/ktx2" ? ".ktx2" : ".bin";
   return "textures/" + std::to_string(index) + ext;
+}
+
+std::string preview_file_name(size_t index, const std::string& mime_type) {
+  return "textures/" + std::to_string(index) + (mime_type == "image/png" ? ".preview.png" : ".preview.jpg");
 }
 
 namespace {
@@ -106,6 +111,19 @@ Result<Encoded> encode(const core::ProgressiveMesh& pm, const EncodeOptions& o) 
     const core::Image& im = pm.base.images[i];
     images.push_back({{"name", im.name}, {"mimeType", im.mime_type}, {"uri", texture_file_name(im, i)}, {"bytes", im.bytes.size()}});
   }
+  json previews = json::array();
+  if (o.preview_max_side > 0) {
+    core::PreviewOptions po;
+    po.max_side = o.preview_max_side;
+    for (size_t i = 0; i < pm.base.images.size(); ++i) {
+      auto p = core::make_preview(pm.base.images[i], po);
+      if (!p.is_ok()) continue;  // served alone (make_preview says why; none of it is an error here)
+      Encoded::TexturePreview tp{i, preview_file_name(i, p->image.mime_type), std::move(p->image.bytes)};
+      previews.push_back({{"image", i}, {"uri", tp.file}, {"mimeType", p->image.mime_type}, {"bytes", tp.bytes.size()},
+                          {"width", p->width}, {"height", p->height}});
+      enc.previews.push_back(std::move(tp));
+    }
+  }
   json parts = json::array();
   for (const core::Part& p : pm.base.parts)
     parts.push_back({{"name", p.name}, {"node", p.node}, {"mesh", p.mesh}, {"primitive", p.primitive},
@@ -146,6 +164,7 @@ Result<Encoded> encode(const core::ProgressiveMesh& pm, const EncodeOptions& o) 
       {"batches", batches},
       {"levels", levels},
   };
+  if (!previews.empty()) enc.manifest["previews"] = previews;  // optional: absent when no image has one
   return enc;
 }
 
@@ -233,6 +252,14 @@ Status validate_manifest(const json& m) {
   for (const json& im : g["images"])
     if (!im.is_object() || !safe_url(field(im, "uri")) || !field(im, "mimeType").is_string()) return corrupt("manifest image entry is invalid");
   if (!m.contains("parts") || !m["parts"].is_array()) return corrupt("manifest has no parts");
+  if (m.contains("previews")) {
+    const json& ps = m["previews"];
+    if (!ps.is_array()) return corrupt("manifest previews is not an array");
+    for (const json& p : ps)
+      if (!p.is_object() || !is_uint(p, "image") || p["image"].get<uint64_t>() >= g["images"].size() || !safe_url(field(p, "uri")) ||
+          !field(p, "mimeType").is_string() || !is_uint(p, "bytes") || !is_uint(p, "width") || !is_uint(p, "height"))
+        return corrupt("manifest preview entry is invalid");
+  }
   return Status::ok();
 }
 

@@ -34,7 +34,7 @@ namespace veneer::proto {
 
 // The version this build writes, and the oldest major it still reads (FORMAT.md "Versions").
 inline constexpr int kFormatMajor = 3;
-inline constexpr int kFormatMinor = 0;
+inline constexpr int kFormatMinor = 1;
 inline constexpr int kOldestReadMajor = 1;
 inline constexpr const char* kReadsVersions = "1.x, 2.x and 3.x";
 
@@ -76,6 +76,10 @@ struct EncodeOptions {
   bool cut_at_levels = true;       // ...and at every level of the level table
   int draco_speed = 5;
   std::string model_id;            // written into the manifest
+  // Texture previews (FORMAT.md "previews"): a small copy of every PNG or JPEG image whose
+  // longer side exceeds this, listed in the manifest so a client can texture its first frames
+  // with a few KB; 0 makes none.
+  int preview_max_side = 256;
 };
 
 struct Encoded {
@@ -84,6 +88,14 @@ struct Encoded {
   std::vector<std::vector<uint8_t>> batches;  // batch-K.vns, in order
   core::ProgressiveMesh quantized;            // what a client rebuilds: the record on the grid
   Quantization quantization;
+  // One per image that has a preview (manifest "previews", in the same order): the caller
+  // stores `bytes` under preview_file_name(image, preview mime type).
+  struct TexturePreview {
+    size_t image = 0;
+    std::string file;  // "textures/3.preview.jpg"
+    std::vector<uint8_t> bytes;
+  };
+  std::vector<TexturePreview> previews;
 };
 
 // The grid encode() uses for `pm`.
@@ -93,12 +105,16 @@ core::ProgressiveMesh quantize(const core::ProgressiveMesh& pm, const Quantizati
 
 // Encodes a progressive mesh (core/progressive.h). Textures are not copied: the manifest names
 // them "textures/<i><ext>" and the caller stores pm.base.images[i].bytes under that name
-// (texture_file_name()). Errors: kInvalidInput for a record that breaks its invariants,
+// (texture_file_name()), and each of Encoded::previews under its `file`. An image without a
+// preview (not PNG or JPEG, already small, too large to decode, or bytes that do not decode)
+// is simply served alone. Errors: kInvalidInput for a record that breaks its invariants,
 // kInternal when Draco fails.
 Result<Encoded> encode(const core::ProgressiveMesh& pm, const EncodeOptions& options);
 
 // "textures/3.png": where the manifest says image i lives, relative to the model.
 std::string texture_file_name(const core::Image& image, size_t index);
+// "textures/3.preview.jpg": where the manifest says image i's preview lives.
+std::string preview_file_name(size_t index, const std::string& mime_type);
 
 // Bits spent per field over all batches, for the bench.
 struct BatchStats {

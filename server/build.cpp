@@ -199,6 +199,13 @@ Status build_unguarded(Store& store, const std::string& id, const std::function<
     if (!st.is_ok()) return fail(st);
     images.push_back(rel);
   }
+  nlohmann::json previews = nlohmann::json::array();
+  for (const proto::Encoded::TexturePreview& p : enc->previews) {
+    if (!valid_relative_path(p.file)) return fail(internal_error("bad preview file name '" + p.file + "'"));
+    Status st = store.write_file(id, p.file, p.bytes.data(), p.bytes.size());
+    if (!st.is_ok()) return fail(st);
+    previews.push_back(p.file);
+  }
   nlohmann::json levels = nlohmann::json::array();
   for (const core::Level& l : enc->quantized.levels.empty() ? pm->levels : enc->quantized.levels)
     levels.push_back({{"name", l.name}, {"splits", l.splits}, {"faces", l.faces}, {"error", l.error}});
@@ -210,7 +217,8 @@ Status build_unguarded(Store& store, const std::string& id, const std::function<
                          {"splits", pm->splits.size()},
                          {"levels", levels},
                          {"batches", batches},
-                         {"images", images}};
+                         {"images", images},
+                         {"previews", previews}};
   if (const std::string name = store.name(id); !name.empty()) info["name"] = name;
   Status st = store.write_json(id, "info.json", info);
   if (!st.is_ok()) return fail(st);

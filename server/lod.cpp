@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <map>
 
 #include "core/io/export.h"
 #include "core/refine.h"
@@ -36,6 +37,9 @@ Result<LodRequest> parse_lod_request(const std::multimap<std::string, std::strin
     if (k == "draco") {
       if (v != "1" && v != "0" && v != "true" && v != "false") return invalid_input("draco is 0 or 1");
       r.draco = v == "1" || v == "true";
+    } else if (k == "textures") {
+      if (v != "full" && v != "preview") return invalid_input("textures is full or preview");
+      r.preview_textures = v == "preview";
     } else if (k == "faces") {
       ++given;
       if (v.empty() || v.size() > 12 || v.find_first_not_of("0123456789") != std::string::npos)
@@ -53,7 +57,7 @@ Result<LodRequest> parse_lod_request(const std::multimap<std::string, std::strin
       r.by_level = true;
       r.level = v;
     } else {
-      return invalid_input("unknown parameter '" + k.substr(0, 40) + "' (faces, level, ratio, draco)");
+      return invalid_input("unknown parameter '" + k.substr(0, 40) + "' (faces, level, ratio, draco, textures)");
     }
   }
   if (given != 1) return invalid_input("give exactly one of faces=N, level=NAME, ratio=R");
@@ -71,7 +75,7 @@ std::string lod_cache_name(const LodRequest& r, const nlohmann::json& info) {
   } else {
     key = "f" + std::to_string(r.faces);
   }
-  return "lod-" + key + (r.draco ? "-draco" : "") + ".glb";
+  return "lod-" + key + (r.draco ? "-draco" : "") + (r.preview_textures ? "-preview" : "") + ".glb";
 }
 
 Result<std::vector<uint8_t>> materialize_lod(const Store& store, const std::string& id, const LodRequest& r) {
@@ -109,7 +113,16 @@ Result<std::vector<uint8_t>> materialize_lod(const Store& store, const std::stri
   VENEER_RETURN_IF_ERROR(core::refine(rm, pm, k));
   auto asset = proto::asset_shell(*manifest);
   if (!asset.is_ok()) return asset.status().with_context("manifest.json");
-  for (core::Image& im : asset->images) {
+  std::map<size_t, const nlohmann::json*> previews;  // validated with the manifest (asset_shell)
+  if (r.preview_textures && manifest->contains("previews"))
+    for (const nlohmann::json& p : (*manifest)["previews"]) previews[p["image"].get<size_t>()] = &p;
+  for (size_t i = 0; i < asset->images.size(); ++i) {
+    core::Image& im = asset->images[i];
+    auto pv = previews.find(i);
+    if (pv != previews.end()) {
+      im.uri = (*pv->second)["uri"].get<std::string>();
+      im.mime_type = (*pv->second)["mimeType"].get<std::string>();
+    }
     if (!valid_relative_path(im.uri)) return corrupt("manifest names texture '" + im.uri + "'");
     auto bytes = store.read_file(id, im.uri);
     if (!bytes.is_ok()) return bytes.status();

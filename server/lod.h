@@ -2,7 +2,9 @@
 //
 // A request names a level by faces=N (the largest level with at most N triangles, as a
 // decimation to N would stop), level=NAME (a row of the level table: "full", "50%" or
-// "50pct", "base", ...) or ratio=R (faces = R * the full face count), optionally draco=1.
+// "50pct", "base", ...) or ratio=R (faces = R * the full face count), optionally draco=1 and
+// textures=preview (each image that has a preview, FORMAT.md "previews", is replaced by it: a
+// GLB of a few tens of KB for catalogue cards and listings).
 // Materializing decodes base.vnb and the batches it needs with proto::decode_base/decode_batch,
 // rebuilds the mesh with core::render_base + core::refine, puts it in proto::asset_shell(manifest)
 // with the stored texture bytes and writes it with core::export_glb: exactly what a client
@@ -27,14 +29,15 @@ struct LodRequest {
   std::string level;  // with by_level
   size_t faces = 0;   // otherwise
   bool draco = false;
+  bool preview_textures = false;  // textures=preview
 };
 
-// From the query parameters (exactly one of faces, level, ratio; draco optional) and the
+// From the query parameters (exactly one of faces, level, ratio; draco and textures optional) and the
 // model's info.json. kInvalidInput for bad parameters, kNotFound for an unknown level name.
 Result<LodRequest> parse_lod_request(const std::multimap<std::string, std::string>& params, const nlohmann::json& info);
 
-// "lod-L<splits>[-draco].glb" for a level or a face count at/above full or at/below base,
-// "lod-f<faces>[-draco].glb" otherwise.
+// "lod-L<splits>[-draco][-preview].glb" for a level or a face count at/above full or at/below
+// base, "lod-f<faces>[-draco][-preview].glb" otherwise.
 std::string lod_cache_name(const LodRequest& r, const nlohmann::json& info);
 
 // Decodes and exports the GLB (no caching).

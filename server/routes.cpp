@@ -9,8 +9,8 @@
 //   GET    /v1/models/{id}/base               base.vnb
 //   GET    /v1/models/{id}/batches/{k}        batch-k.vns
 //   GET    /v1/models/{id}/stream?from=&to=|faces=   batches [from, to) in one chunked response
-//   GET    /v1/models/{id}/textures/{name}    an image file as uploaded
-//   GET    /v1/models/{id}/lod.glb?faces=N|level=NAME|ratio=R[&draco=1]
+//   GET    /v1/models/{id}/textures/{name}    an image file as uploaded, or its preview (N.preview.jpg)
+//   GET    /v1/models/{id}/lod.glb?faces=N|level=NAME|ratio=R[&draco=1][&textures=preview]
 //   GET    /v1/models/{id}/info               the server's index (levels with split counts, batches)
 //   GET    /healthz, /metrics, /v1/openapi.json
 //   GET    /, /web/<path>                     the static web viewer (ServiceOptions::web_dir)
@@ -621,12 +621,13 @@ nlohmann::json openapi() {
   paths["/v1/models/{id}/textures/{name}"] = {
       {"parameters", json::array({id_param, {{"name", "name"}, {"in", "path"}, {"required", true},
                                              {"schema", {{"type", "string"}, {"pattern", "^[A-Za-z0-9._-]+$"}}}}})},
-      {"get", {{"summary", "A texture image as uploaded"}, {"responses", {{"200", bin}, {"404", error}}}}}};
+      {"get", {{"summary", "A texture image as uploaded, or a preview the manifest lists"}, {"responses", {{"200", bin}, {"404", error}}}}}};
   paths["/v1/models/{id}/lod.glb"] = {
       {"parameters", json::array({id_param, q("faces", "integer", "largest level with at most N faces"),
                                   q("level", "string", "a level name of the manifest (full, 50%, 50pct, base)"),
                                   q("ratio", "number", "faces = ratio * full faces"),
-                                  q("draco", "boolean", "KHR_draco_mesh_compression")})},
+                                  q("draco", "boolean", "KHR_draco_mesh_compression"),
+                                  q("textures", "string", "full (default) or preview: the manifest's small previews in place of the images")})},
       {"get",
        {{"summary", "A standard GLB of one level"},
         {"responses", {{"200", {{"description", "GLB"}, {"content", {{"model/gltf-binary", json::object()}}}}}, {"400", error}, {"404", error}}}}}};

@@ -960,6 +960,12 @@ function validateManifest(m) {
   const g = m.gltf;
   if (!g || !Array.isArray(g.materials) || !Array.isArray(g.textures) || !Array.isArray(g.images)) bad('gltf');
   for (const im of g.images) if (!im || !SAFE_URL.test(im.uri) || typeof im.mimeType !== 'string') bad('image entry');
+  if (m.previews !== undefined) {
+    if (!Array.isArray(m.previews)) bad('previews');
+    for (const p of m.previews)
+      if (!p || !isUint(p.image) || p.image >= g.images.length || !SAFE_URL.test(p.uri) || typeof p.mimeType !== 'string' ||
+        !isUint(p.bytes) || !isUint(p.width) || !isUint(p.height)) bad('preview entry');
+  }
   return next;
 }
 
@@ -970,30 +976,61 @@ const WEBGL_FILTERS = { 9728: THREE.NearestFilter, 9729: THREE.LinearFilter, 998
 const WEBGL_WRAPPINGS = { 33071: THREE.ClampToEdgeWrapping, 33648: THREE.MirroredRepeatWrapping, 10497: THREE.RepeatWrapping };
 
 // MeshStandardMaterials from the manifest's glTF materials, with GLTFLoader's conventions (so the
-// progressive model and the original GLB look alike). Textures load in the background;
-// `ready` resolves when every one has decoded.
-function buildMaterials(manifest, baseUrl, hasColors, hasNormals) {
+// progressive model and the original GLB look alike). Textures load in the background: first
+// the manifest's previews (FORMAT.md "previews": a few KB each) where there are any, then, once
+// every preview is in, the full images, which replace the previews' pixels in the same
+// THREE.Texture objects. `ready` resolves when every texture has an image (a preview or the
+// full one), `full` when every full image is in. With usePreviews false only full images load;
+// with previewsOnly a texture that has a preview keeps it (thumbnails).
+// onBytes(n) counts the bytes of each image fetched.
+function buildMaterials(manifest, baseUrl, hasColors, hasNormals, usePreviews, previewsOnly, onBytes) {
   const g = manifest.gltf;
-  const imageCache = new Map();
-  const loadImage = (index) => {
-    if (!imageCache.has(index)) {
-      const im = g.images[index];
-      if (!im) return Promise.reject(corrupt(`manifest texture names image ${index}, which does not exist`));
-      const url = new URL(im.uri, baseUrl).href;
-      const p = typeof createImageBitmap !== 'undefined'
-        ? new THREE.ImageBitmapLoader().setOptions({ imageOrientation: 'none', premultiplyAlpha: 'none' }).loadAsync(url)
-        : new THREE.ImageLoader().loadAsync(url);
-      imageCache.set(index, p);
-    }
-    return imageCache.get(index);
+  const previewOf = new Map();
+  if (usePreviews && Array.isArray(manifest.previews)) for (const p of manifest.previews) previewOf.set(p.image, p);
+  const fetchImage = (uri, bytes) => {
+    const url = new URL(uri, baseUrl).href;
+    const p = typeof createImageBitmap !== 'undefined'
+      ? new THREE.ImageBitmapLoader().setOptions({ imageOrientation: 'none', premultiplyAlpha: 'none' }).loadAsync(url)
+      : new THREE.ImageLoader().loadAsync(url);
+    return p.then((image) => { onBytes(bytes || 0); return image; });
   };
-  const pending = [];
+  const previewCache = new Map(), fullCache = new Map();
+  const first = []; // one per texture: its first image is in
+  let releaseFull;
+  const fullGate = new Promise((ok) => { releaseFull = ok; });
+  // an image with a preview waits for every preview before its full version is fetched
+  const fullImage = (index) => {
+    if (!fullCache.has(index)) {
+      const im = g.images[index];
+      const fetchFull = () => fetchImage(im.uri, im.bytes);
+      fullCache.set(index, previewOf.has(index) ? fullGate.then(fetchFull) : fetchFull());
+    }
+    return fullCache.get(index);
+  };
+  const firstImage = (index) => {
+    const im = g.images[index];
+    if (!im) return Promise.reject(corrupt(`manifest texture names image ${index}, which does not exist`));
+    const pv = previewOf.get(index);
+    if (!pv) return fullImage(index);
+    if (!previewCache.has(index)) {
+      previewCache.set(index, fetchImage(pv.uri, pv.bytes).catch(() => {
+        // no preview after all: the full image at once (not behind the gate it would hold shut)
+        const direct = fetchImage(im.uri, im.bytes);
+        fullCache.set(index, direct);
+        previewOf.delete(index);
+        return direct;
+      }));
+    }
+    return previewCache.get(index);
+  };
+  const later = []; // full images replacing previews
   const assign = (material, slot, info, colorSpace) => {
     if (!info || info.index === undefined) return;
     const tdef = g.textures[info.index];
     if (!tdef) throw corrupt(`manifest material names texture ${info.index}, which does not exist`);
     const sampler = (g.samplers || [])[tdef.sampler] || {};
-    pending.push(loadImage(tdef.source).then((image) => {
+    const index = tdef.source;
+    const makeTexture = (image) => {
       const tex = new THREE.Texture(image);
       tex.flipY = false;
       tex.magFilter = WEBGL_FILTERS[sampler.magFilter] || THREE.LinearFilter;
@@ -1011,8 +1048,22 @@ function buildMaterials(manifest, baseUrl, hasColors, hasNormals) {
       }
       if (colorSpace) tex.colorSpace = colorSpace;
       tex.needsUpdate = true;
+      return tex;
+    };
+    first.push(firstImage(index).then((image) => {
+      const tex = makeTexture(image);
+      tex.userData.preview = previewOf.has(index);
       material[slot] = tex;
       material.needsUpdate = true;
+      if (tex.userData.preview && !previewsOnly) {
+        // a texture of its own for the full image: three.js sizes a texture's GPU storage once
+        later.push(fullImage(index).then((full) => {
+          if (full === image || material[slot] !== tex) return;
+          material[slot] = makeTexture(full);
+          material.needsUpdate = true;
+          tex.dispose();
+        }));
+      }
     }));
   };
   const materials = g.materials.map((def) => {
@@ -1057,7 +1108,12 @@ function buildMaterials(manifest, baseUrl, hasColors, hasNormals) {
   if (hasColors) fallback.vertexColors = true;
   if (!hasNormals) fallback.flatShading = true;
   materials.push(fallback);
-  return { materials, ready: Promise.all(pending) };
+  const ready = Promise.all(first);
+  // the full images wait for every preview (or for a failure), so they do not compete with them
+  ready.then(releaseFull, releaseFull);
+  const full = ready.then(() => Promise.all(later.concat(previewsOnly ? [] : [...fullCache.values()])));
+  if (first.length === 0) releaseFull();
+  return { materials, ready, full };
 }
 
 // ---------------------------------------------------------------- the model
@@ -1066,7 +1122,9 @@ export class VeneerModel extends EventTarget {
   // url: the model URL (/v1/models/<id>), absolute or relative to the page.
   // options: fetch (a fetch function), dracoPath (folder of draco3d's decoder files),
   //   workerUrl, errorPixels (screen-space budget of update(), default 1), autoCoarsen (false),
-  //   prefetch (batches fetched ahead, default 2)
+  //   prefetch (batches fetched ahead, default 2), previews (texture the first frames with the
+  //   manifest's small previews, then the full images; default true), previewsOnly (keep the
+  //   previews, never fetch the full images they stand for: thumbnails; default false)
   constructor(url, options = {}) {
     super();
     this.url = new URL(url, globalThis.location ? globalThis.location.href : undefined).href.replace(/\/+$/, '');
@@ -1076,8 +1134,8 @@ export class VeneerModel extends EventTarget {
     this.dracoPath = options.dracoPath || new URL('./node_modules/draco3d/', import.meta.url).href;
     this.workerUrl = options.workerUrl || new URL('./draco-worker.js', import.meta.url).href;
     this.bytes = 0; // bytes of geometry fetched (manifest, base, batches)
-    this.textureBytes = 0;
-    this.timing = { start: 0, manifest: 0, base: 0, textures: 0, full: 0 };
+    this.textureBytes = 0; // bytes of texture images fetched (previews and full images)
+    this.timing = { start: 0, manifest: 0, base: 0, textures: 0, texturesFull: 0, full: 0 };
     this.manifest = null;
     this.object = null;
     this.batchesDecoded = 0;
@@ -1086,7 +1144,7 @@ export class VeneerModel extends EventTarget {
     this._error = null;
     this._pending = null;
     // render state (core::RenderMesh), declared here so the object keeps one shape
-    this.header = null; this.baseMesh = null; this.topo = null; this.rec = null; this.materials = null; this.texturesReady = null;
+    this.header = null; this.baseMesh = null; this.topo = null; this.rec = null; this.materials = null; this.texturesReady = null; this.texturesFull = null;
     this.totalSplits = 0; this.bounds = null; this.geometry = null; this.mesh = null;
     this.P0 = 0; this.W0 = 0; this.F0 = 0; this.P = 0; this.W = 0; this.F = 0; this.applied = 0;
     this.stride = 0; this.uvSets = 0; this.hasNormals = false; this.hasColors = false; this.Wcap = 0;
@@ -1129,11 +1187,20 @@ export class VeneerModel extends EventTarget {
     this.topo = new Topology(h, base);
     this.rec = new Record(h.stride);
     this._buildRender(h, base);
-    const { materials, ready } = buildMaterials(manifest, this.baseUrl, !!h.colors, !!h.normals);
+    const { materials, ready, full } = buildMaterials(manifest, this.baseUrl, !!h.colors, !!h.normals,
+      this.options.previews !== false, this.options.previewsOnly === true, (n) => { this.textureBytes += n; });
     this.materials = materials;
     this.mesh.material = materials;
-    this.texturesReady = ready.then(() => { this.timing.textures = performance.now() - this.timing.start; });
+    this.texturesReady = ready.then(() => {
+      this.timing.textures = performance.now() - this.timing.start;
+      this._emit('textures', { full: false });
+    });
     this.texturesReady.catch(() => {});
+    this.texturesFull = full.then(() => {
+      this.timing.texturesFull = performance.now() - this.timing.start;
+      this._emit('textures', { full: true });
+    });
+    this.texturesFull.catch(() => {});
     this.timing.base = performance.now() - this.timing.start;
     this._emit('base');
     this._emit('progress');
@@ -1731,7 +1798,8 @@ export class VeneerModel extends EventTarget {
 
   progress() {
     return { splits: this.applied, totalSplits: this.totalSplits, faces: this.F, wedges: this.W, bytes: this.bytes,
-      batches: this.batchesDecoded, error: this.errorAt(this.applied), timing: { ...this.timing } };
+      batches: this.batchesDecoded, error: this.errorAt(this.applied), textureBytes: this.textureBytes,
+      texturesFull: this.timing.texturesFull > 0, timing: { ...this.timing } };
   }
 
   _emit(type, extra = {}) {

@@ -77,7 +77,7 @@ async function thumbnail(id) {
     thumbRenderer.setSize(320, 240, false);
     thumbRenderer.scene = makeScene(thumbRenderer);
   }
-  const model = new VeneerModel(`/v1/models/${id}`);
+  const model = new VeneerModel(`/v1/models/${id}`, { previewsOnly: true }); // a 320x240 card needs no more
   await model.load();
   await Promise.race([model.texturesReady, new Promise((ok) => setTimeout(ok, 10000))]);
   const scene = thumbRenderer.scene;
@@ -277,6 +277,7 @@ class View {
       `${this.showingOriginal ? 'ORIGINAL (full GLB)\n' : ''}faces   ${p.faces} / ${m.manifest.full.faces}\n` +
       `splits  ${p.splits} / ${p.totalSplits} (decoded ${m.decodedSplits})\n` +
       `bytes   ${fmtBytes(p.bytes)} (batches ${p.batches} / ${m.manifest.batches.length})\n` +
+      `texture ${fmtBytes(p.textureBytes)} (${p.texturesFull ? 'full' : 'previews'})\n` +
       `error   ${px.toFixed(2)} px (${(p.error * 100).toFixed(3)}% of diagonal)\n` +
       `fps     ${this.fps.toFixed(0)}\n` +
       `first   ${t(this.timing.firstRender)}   full ${t(this.timing.full)}`;

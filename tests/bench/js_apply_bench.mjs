@@ -30,6 +30,11 @@ try {
       await m.load();
       const tBase = performance.now() - t0, firstBytes = m.bytes;
       const images = m.manifest.gltf.images.reduce((s, im) => s + (im.bytes || 0), 0);
+      // what the first textured frames need: each image's preview where it has one
+      const previewOf = new Map((m.manifest.previews || []).map((p) => [p.image, p.bytes]));
+      const firstImages = m.manifest.gltf.images.reduce((s, im, i) => s + (previewOf.has(i) ? previewOf.get(i) : im.bytes || 0), 0);
+      await m.texturesReady;
+      const tTextured = performance.now() - t0;
       const td = performance.now();
       await m.fetchBatches(m.manifest.batches.length);
       const tFetchDecode = performance.now() - td;
@@ -57,7 +62,7 @@ try {
       const glbDraco = (await (await fetch(`/v1/models/${id}/lod.glb?level=full&draco=1`)).arrayBuffer()).byteLength;
       const all = m.bytes;
       m.dispose();
-      return { splits: n, faces: m.manifest.full.faces, tBase, firstBytes, images, all, tFetchDecode, decodeMs, reps,
+      return { splits: n, faces: m.manifest.full.faces, tBase, tTextured, firstBytes, images, firstImages, all, tFetchDecode, decodeMs, reps,
         refine: (n * reps) / (refineMs / 1000), coarsen: (n * reps) / (coarsenMs / 1000), glb, glbDraco };
     }, e.id);
     const name = path.basename(e.file).replace(/\.[a-z]+$/, '');
@@ -65,8 +70,9 @@ try {
     console.log(`${name}: ${r.splits} splits, ${r.faces} faces | apply ${(r.refine / 1e6).toFixed(2)} M splits/s refine, ` +
       `${(r.coarsen / 1e6).toFixed(2)} M splits/s coarsen (${r.reps} reps) | decode ${((r.splits / r.decodeMs) * 1000 / 1e6).toFixed(2)} M splits/s ` +
       `(${r.decodeMs.toFixed(1)} ms) | first render after ${kb(r.firstBytes)} geometry (${(r.firstBytes / (r.glb - r.images) * 100).toFixed(1)}% of the GLB's geometry), ` +
-      `${kb(r.firstBytes + r.images)} with textures, vs full GLB ${kb(r.glb)} (Draco GLB ${kb(r.glbDraco)}); all batches ${kb(r.all)} | ` +
-      `base ready in ${r.tBase.toFixed(0)} ms, all batches fetched+decoded in ${r.tFetchDecode.toFixed(0)} ms`);
+      `${kb(r.firstBytes + r.firstImages)} with texture previews (full textures: ${kb(r.firstBytes + r.images)}), vs full GLB ${kb(r.glb)} ` +
+      `(Draco GLB ${kb(r.glbDraco)}); all batches ${kb(r.all)} | base ready in ${r.tBase.toFixed(0)} ms, textured in ${r.tTextured.toFixed(0)} ms, ` +
+      `all batches fetched+decoded in ${r.tFetchDecode.toFixed(0)} ms`);
   }
 } finally {
   await context.close().catch(() => {});

@@ -163,9 +163,37 @@ try {
     // screenshots under one camera
     const shots = await withTimeout(page.evaluate(async ([total, sourceUrl]) => {
       const v = window.viewer.view, m = v.model;
-      await m.texturesReady;
       const grab = () => v.capture();
+      // the previews: a model that keeps them (previewsOnly, as the catalogue's cards) shows
+      // every texture whose image has one at 256 px or less, having fetched only those (and the
+      // images without one); the viewer's model then has the full images in their place
+      const textures = (model) => model.materials.flatMap((mat) => ['map', 'normalMap', 'roughnessMap', 'metalnessMap', 'aoMap', 'emissiveMap']
+        .map((k) => mat[k]).filter((t) => t));
+      const previewOf = new Map((m.manifest.previews || []).map((p) => [p.image, p]));
+      const images = m.manifest.gltf.images;
+      const { VeneerModel } = await import('/web/veneer-client.mjs');
+      const pm = new VeneerModel(m.url, { previewsOnly: true });
+      await pm.load();
+      await pm.texturesReady;
+      await pm.texturesFull;
+      await pm.refineTo({ splits: total });
+      const early = { count: previewOf.size, bytes: pm.textureBytes, textures: textures(pm).length,
+        previewed: textures(pm).filter((t) => t.userData.preview && t.image.width <= 256 && t.image.height <= 256).length,
+        full: pm.progress().texturesFull };
+      v.scene.add(pm.object);
+      m.object.visible = false;
+      const previewShot = grab();
+      v.scene.remove(pm.object);
+      m.object.visible = true;
+      pm.dispose();
+      await m.texturesFull;
       m.setSplits(total);
+      const late = { bytes: m.textureBytes, previewed: textures(m).filter((t) => t.userData.preview).length,
+        large: textures(m).filter((t) => Math.max(t.image.width, t.image.height) > 256).length, full: m.progress().texturesFull,
+        order: m.timing.textures > 0 && m.timing.textures <= m.timing.texturesFull };
+      const previewBytes = [...previewOf.values()].reduce((a, p) => a + p.bytes, 0);
+      const fullBytes = images.reduce((a, im) => a + im.bytes, 0);
+      const unpreviewed = images.reduce((a, im, i) => a + (previewOf.has(i) ? 0 : im.bytes), 0);
       const full = grab();
       await v.showOriginal(true);
       const original = grab();
@@ -185,16 +213,29 @@ try {
         g.drawImage(img, 0, 0);
         return g.getImageData(0, 0, c.width, c.height).data;
       };
-      const [pf, po, pb, ps] = await Promise.all([pixels(full), pixels(original), pixels(base), pixels(source)]);
+      const [pf, po, pb, ps, pp] = await Promise.all([pixels(full), pixels(original), pixels(base), pixels(source), pixels(previewShot)]);
       const rms = (a, b) => { let s = 0, n = 0; for (let i = 0; i < a.length; i += 4) for (let k = 0; k < 3; k++) { const d = a[i + k] - b[i + k]; s += d * d; n++; } return Math.sqrt(s / n); };
       // the model must cover part of the frame (not an empty background)
       const bg = [pf[0], pf[1], pf[2]];
       let covered = 0;
       for (let i = 0; i < pf.length; i += 4) if (Math.abs(pf[i] - bg[0]) + Math.abs(pf[i + 1] - bg[1]) + Math.abs(pf[i + 2] - bg[2]) > 30) covered++;
-      return { full, original, base, source, fullVsSource: rms(pf, ps), baseVsSource: rms(pb, ps), width: v.canvas.width, height: v.canvas.height, fullVsOriginal: rms(pf, po), baseVsFull: rms(pb, pf),
+      return { full, original, base, source, preview: previewShot, previewVsFull: rms(pp, pf), early, late, previewBytes, fullBytes, unpreviewed,
+        fullVsSource: rms(pf, ps), baseVsSource: rms(pb, ps), width: v.canvas.width, height: v.canvas.height, fullVsOriginal: rms(pf, po), baseVsFull: rms(pb, pf),
         baseVsOriginal: rms(pb, po), covered: covered / (pf.length / 4) };
     }, [total, `/__source/${encodeURIComponent(path.basename(e.file))}`]), 120000, 'screenshots');
-    for (const k of ['full', 'original', 'source', 'base'])
+    {
+      const { early, late } = shots;
+      console.log(`${name}: texture previews: ${early.count} images, ${early.previewed} of ${early.textures} textures first shown as ` +
+        `previews after ${early.bytes} texture bytes (previews ${shots.previewBytes} + images without one ${shots.unpreviewed}); the viewer's ` +
+        `model fetched ${late.bytes} (+ full images ${shots.fullBytes}), ${late.large} textures over 256 px; RMS previews vs full ${shots.previewVsFull.toFixed(3)}`);
+      if (early.count === 0) fail(`${name}: the manifest lists no texture previews`);
+      if (early.previewed === 0) fail(`${name}: a model that keeps its previews did not show them`);
+      if (early.bytes !== shots.previewBytes + shots.unpreviewed) fail(`${name}: ${early.bytes} texture bytes before the full images, expected ${shots.previewBytes + shots.unpreviewed}`);
+      if (late.previewed !== 0 || late.large === 0 || !late.full || !late.order) fail(`${name}: the full images did not replace the previews`);
+      if (late.bytes !== shots.previewBytes + shots.fullBytes) fail(`${name}: ${late.bytes} texture bytes in all, expected ${shots.previewBytes + shots.fullBytes}`);
+      if (!(shots.previewVsFull < 10)) fail(`${name}: the previews look nothing like the full textures (RMS ${shots.previewVsFull.toFixed(3)})`);
+    }
+    for (const k of ['full', 'original', 'source', 'base', 'preview'])
       fs.writeFileSync(path.join(out, `${name}_${k}.png`), Buffer.from(shots[k].split(',')[1], 'base64'));
     console.log(`${name}: ${shots.width}x${shots.height}, model covers ${(shots.covered * 100).toFixed(1)}% of the frame; RMS full vs original ` +
       `${shots.fullVsOriginal.toFixed(3)}, base vs full ${shots.baseVsFull.toFixed(3)}, base vs original ${shots.baseVsOriginal.toFixed(3)}`);
@@ -231,7 +272,7 @@ try {
   // disk's (3.0) end with a split at a vertex of valence ~100, past the coders' short-list paths
   const goldenDir = path.resolve(path.dirname(new URL(import.meta.url).pathname), '../data/golden');
   const goldenFiles = {}; // URL path -> file
-  const goldenSets = [['grid', 'v1.0'], ['grid', 'v2.0'], ['grid', 'v3.0'], ['fan', 'v3.0']];
+  const goldenSets = [['grid', 'v1.0'], ['grid', 'v2.0'], ['grid', 'v3.0'], ['grid', 'v3.1'], ['fan', 'v3.0'], ['fan', 'v3.1']];
   for (const [set, v] of goldenSets) {
     const version = `${set}-${v}`;
     const dir = path.join(out, `golden-${version}`);

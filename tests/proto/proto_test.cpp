@@ -5,6 +5,7 @@
 #include <cstring>
 #include <random>
 
+#include "core/io/image_info.h"
 #include "core/io/import.h"
 #include "core/progressive.h"
 #include "core/refine.h"
@@ -271,7 +272,7 @@ TEST(ProtoGolden, FanDiskEncodesToTheCurrentVersionsGoldenBytes) { check_golden(
 // Every version's golden files decode to the grid with its +z normals (2.0 codes normals
 // differently from 1.0, 3.0 predicts attribute rows through the chart).
 TEST(ProtoGolden, EveryVersionsGoldenFilesDecodeToTheGrid) {
-  for (const std::string version : {"v1.0", "v2.0", "v3.0"}) {
+  for (const std::string version : {"v1.0", "v2.0", "v3.0", "v3.1"}) {
     SCOPED_TRACE(version);
     std::vector<uint8_t> base = read_bytes(golden_name(0, version));
     ASSERT_FALSE(base.empty()) << golden_name(0, version);
@@ -505,6 +506,65 @@ TEST(Proto, MeasuredFieldsAddUpAndCountTheNormalsApart) {
     else
       EXPECT_EQ(bs.bits_normals, 0);
   }
+}
+
+}  // namespace
+}  // namespace veneer
+
+namespace veneer {
+namespace {
+
+// Texture previews (FORMAT.md "previews"): one per image larger than the preview size, listed
+// in the manifest with what a client needs before fetching it; the geometry is the same bytes
+// with or without them; a reader refuses entries that point anywhere else.
+TEST(Proto, ManifestListsATexturePreviewPerLargeImage) {
+  auto a = core::import_file(test::data_dir() + "/models/painted_wooden_stool/painted_wooden_stool_1k.gltf");
+  ASSERT_TRUE(a.is_ok()) << a.status().to_string();
+  ASSERT_FALSE(a->images.empty());
+  core::ProgressiveMesh pm = build(*a);
+  proto::EncodeOptions o;
+  auto enc = proto::encode(pm, o);
+  ASSERT_TRUE(enc.is_ok()) << enc.status().to_string();
+  ASSERT_TRUE(proto::validate_manifest(enc->manifest).is_ok());
+  const nlohmann::json& previews = enc->manifest["previews"];
+  ASSERT_EQ(previews.size(), a->images.size());  // every image is a 1024 px JPEG or PNG
+  ASSERT_EQ(enc->previews.size(), previews.size());
+  for (size_t k = 0; k < previews.size(); ++k) {
+    SCOPED_TRACE(k);
+    const nlohmann::json& p = previews[k];
+    const proto::Encoded::TexturePreview& tp = enc->previews[k];
+    EXPECT_EQ(p["image"].get<size_t>(), tp.image);
+    EXPECT_EQ(p["uri"].get<std::string>(), tp.file);
+    EXPECT_EQ(tp.file, proto::preview_file_name(tp.image, p["mimeType"].get<std::string>()));
+    EXPECT_EQ(p["bytes"].get<size_t>(), tp.bytes.size());
+    int w = 0, h = 0, c = 0;
+    ASSERT_TRUE(core::image_dimensions(tp.bytes, &w, &h, &c));
+    EXPECT_EQ(p["width"].get<int>(), w);
+    EXPECT_EQ(p["height"].get<int>(), h);
+    EXPECT_EQ(std::max(w, h), 256);
+    EXPECT_LT(tp.bytes.size(), a->images[tp.image].bytes.size() / 8);
+  }
+  // without previews: the same geometry bytes, no "previews" key
+  o.preview_max_side = 0;
+  auto plain = proto::encode(pm, o);
+  ASSERT_TRUE(plain.is_ok());
+  EXPECT_FALSE(plain->manifest.contains("previews"));
+  EXPECT_TRUE(plain->previews.empty());
+  EXPECT_TRUE(plain->base == enc->base);
+  EXPECT_TRUE(plain->batches == enc->batches);
+  // entries that name another image, leave the model's folder or lack a field are refused
+  auto refused = [&](const char* what, auto change) {
+    nlohmann::json m = enc->manifest;
+    change(m["previews"]);
+    EXPECT_EQ(proto::validate_manifest(m).code(), StatusCode::kCorrupt) << what;
+  };
+  refused("image out of range", [&](nlohmann::json& p) { p[0]["image"] = a->images.size(); });
+  refused("uri outside", [](nlohmann::json& p) { p[0]["uri"] = "textures/../manifest.json"; });
+  refused("absolute uri", [](nlohmann::json& p) { p[0]["uri"] = "/etc/passwd"; });
+  refused("no width", [](nlohmann::json& p) { p[0].erase("width"); });
+  refused("negative bytes", [](nlohmann::json& p) { p[0]["bytes"] = -1; });
+  refused("not an array", [](nlohmann::json& p) { p = nlohmann::json::object(); });
+  refused("not an object", [](nlohmann::json& p) { p[0] = 3; });
 }
 
 }  // namespace

@@ -17,6 +17,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "core/io/image_info.h"
 #include "core/refine.h"
 #include "proto/proto.h"
 #include "server/store.h"
@@ -220,6 +221,47 @@ void check_model(httplib::Client& c, const std::string& id, const core::Asset& o
     ASSERT_TRUE(t && t->status == 200) << rel;
     EXPECT_TRUE(bytes_of(t->body) == original.images[i].bytes) << rel;
   }
+  // their previews, as the manifest lists them, and a GLB that carries them instead
+  const json previews = manifest.value("previews", json::array());
+  size_t large = 0;
+  for (const core::Image& im : original.images) {
+    int w = 0, h = 0, ch = 0;
+    if (core::image_dimensions(im.bytes, &w, &h, &ch) && std::max(w, h) > 256) ++large;
+  }
+  EXPECT_EQ(previews.size(), large);
+  EXPECT_EQ(info.value("previews", json::array()).size(), previews.size());
+  std::map<size_t, std::string> preview_bytes;
+  for (const json& p : previews) {
+    const std::string rel = p["uri"];
+    auto t = c.Get(("/v1/models/" + id + "/" + rel).c_str());
+    ASSERT_TRUE(t && t->status == 200) << rel;
+    EXPECT_EQ(t->get_header_value("Content-Type"), p["mimeType"].get<std::string>()) << rel;
+    EXPECT_EQ(t->body.size(), p["bytes"].get<size_t>()) << rel;
+    EXPECT_FALSE(t->get_header_value("ETag").empty()) << rel;
+    int w = 0, h = 0, ch = 0;
+    ASSERT_TRUE(core::image_dimensions(bytes_of(t->body), &w, &h, &ch)) << rel;
+    EXPECT_EQ(w, p["width"].get<int>());
+    EXPECT_EQ(h, p["height"].get<int>());
+    preview_bytes[p["image"].get<size_t>()] = t->body;
+  }
+  auto small = c.Get(("/v1/models/" + id + "/lod.glb?level=full&textures=preview").c_str());
+  ASSERT_TRUE(small && small->status == 200) << body_of(small);
+  auto sim = core::import_memory(bytes_of(small->body), core::FileFormat::kGlb, {});
+  ASSERT_TRUE(sim.is_ok()) << sim.status().to_string();
+  save_served(id + "-full-preview", small->body);
+  ASSERT_EQ(sim->images.size(), original.images.size());
+  for (size_t i = 0; i < sim->images.size(); ++i) {
+    auto pv = preview_bytes.find(i);
+    EXPECT_TRUE(bytes_of(pv == preview_bytes.end() ? std::string(original.images[i].bytes.begin(), original.images[i].bytes.end()) : pv->second) ==
+                sim->images[i].bytes) << "image " << i;
+  }
+  EXPECT_EQ(sim->mesh.triangle_count(), manifest["full"]["faces"].get<size_t>());
+  auto fullglb = c.Get(("/v1/models/" + id + "/lod.glb?level=full").c_str());
+  ASSERT_TRUE(fullglb && fullglb->status == 200);
+  if (!previews.empty()) {
+    EXPECT_LT(small->body.size(), fullglb->body.size() / 2);
+  }
+  EXPECT_EQ(c.Get(("/v1/models/" + id + "/lod.glb?level=full&textures=tiny").c_str())->status, 400);
 }
 
 TEST(Http, UploadBuildStreamAndRebuildEqualsLodGlb) {

@@ -1,0 +1,34 @@
+// Small stand-ins for a model's texture images: what a client can show on its first frames,
+// long before the full images arrive (a furniture model's textures are usually ten times the
+// bytes of its whole geometry).
+#pragma once
+
+#include <cstdint>
+
+#include "core/asset.h"
+#include "core/status.h"
+
+namespace veneer::core {
+
+struct PreviewOptions {
+  int max_side = 256;        // the preview's longer side, in pixels
+  int jpeg_quality = 80;     // for images without transparency
+  // Images with more pixels than this are not decoded (a header may claim any size).
+  uint64_t max_source_pixels = uint64_t(1) << 26;  // 64 M
+};
+
+struct Preview {
+  Image image;          // name as the source's, mime_type "image/jpeg" or "image/png"
+  int width = 0, height = 0;
+  int source_width = 0, source_height = 0;
+};
+
+// A downscaled copy of `source` whose longer side is options.max_side (the aspect ratio kept,
+// each side at least one pixel), box-filtered (stb_image_resize, in the image's own encoding).
+// It is a JPEG when every pixel is opaque, else a PNG with the alpha channel (grey + alpha stays
+// two channels). Errors (the caller then serves the full image alone): kUnsupportedFormat for a format
+// stb cannot decode (WebP, KTX2, ...) or an image already no larger than the preview would be;
+// kTooLarge beyond max_source_pixels; kCorrupt for bytes that do not decode.
+Result<Preview> make_preview(const Image& source, const PreviewOptions& options = {});
+
+}  // namespace veneer::core
