@@ -15,6 +15,14 @@ inline constexpr uint32_t kProbInit = 1u << (kProbBits - 1);
 inline constexpr int kMoveBits = 5;
 inline constexpr uint32_t kTop = 1u << 24;
 
+// The decoder's per-symbol functions are small and called from one large loop, where the
+// compiler would otherwise keep them as calls.
+#if defined(__GNUC__)
+#define VENEER_HOT inline __attribute__((always_inline))
+#else
+#define VENEER_HOT inline
+#endif
+
 inline int bit_length(uint32_t v) {
   int n = 0;
   while (v) {
@@ -96,7 +104,7 @@ class RangeDecoder {
     for (int i = 0; i < 5; ++i) code_ = (code_ << 8) | next();
   }
 
-  int bit(uint16_t& prob) {
+  VENEER_HOT int bit(uint16_t& prob) {
     uint32_t bound = (range_ >> kProbBits) * prob;
     int b;
     if (code_ < bound) {
@@ -115,7 +123,7 @@ class RangeDecoder {
     }
     return b;
   }
-  uint32_t direct(int n) {
+  VENEER_HOT uint32_t direct(int n) {
     uint32_t v = 0;
     while (n-- > 0) {
       range_ >>= 1;
@@ -133,7 +141,7 @@ class RangeDecoder {
   size_t overrun() const { return overrun_; }
 
  private:
-  uint32_t next() {
+  VENEER_HOT uint32_t next() {
     if (p_ < end_) return *p_++;
     ++overrun_;
     return 0;
@@ -160,7 +168,7 @@ struct BitTree {
       m = (m << 1) | uint32_t(b);
     }
   }
-  uint32_t decode(RangeDecoder& d) {
+  VENEER_HOT uint32_t decode(RangeDecoder& d) {
     uint32_t m = 1;
     for (int i = 0; i < N; ++i) m = (m << 1) | uint32_t(d.bit(p[m]));
     return m - (1u << N);
@@ -184,7 +192,7 @@ struct UintModel {
     }
   }
   // Returns false for a length over 32 (corrupt).
-  bool decode(RangeDecoder& d, uint32_t& v) {
+  VENEER_HOT bool decode(RangeDecoder& d, uint32_t& v) {
     uint32_t n = length.decode(d);
     if (n > 32) return false;
     if (n == 0) {
@@ -205,7 +213,7 @@ struct UintModel {
 struct SintModel {
   UintModel u;
   void encode(RangeEncoder& e, int32_t v) { u.encode(e, zigzag(v)); }
-  bool decode(RangeDecoder& d, int32_t& v) {
+  VENEER_HOT bool decode(RangeDecoder& d, int32_t& v) {
     uint32_t z;
     if (!u.decode(d, z)) return false;
     v = unzigzag(z);
