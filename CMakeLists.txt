@@ -23,6 +23,9 @@ find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)                      # zip uploads (zlib1g-dev)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+# texture previews decode uploaded images with these, not with stb_image (core/io/image_preview.cpp)
+pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng>=1.6.24)
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib>=0.11)
 
 # Warnings for our own targets only.

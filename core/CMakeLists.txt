@@ -22,4 +22,4 @@ target_link_libraries(veneer_core
   PRIVATE veneer_warnings
           TinyGLTF::TinyGLTF   # must precede draco::draco (DEPS.md: libdraco exports its own tinygltf)
           draco::draco         # shared only; never draco_static
-          PkgConfig::STB Eigen3::Eigen ZLIB::ZLIB)   # zlib: deflated entries of zip uploads
+          PkgConfig::STB PkgConfig::PNG PkgConfig::TURBOJPEG Eigen3::Eigen ZLIB::ZLIB)   # zlib: deflated entries of zip uploads

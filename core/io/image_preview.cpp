@@ -1,24 +1,126 @@
+// Decoding and encoding go through libpng (its simplified API) and libjpeg-turbo (TurboJPEG):
+// these are uploaded, untrusted images, and both libraries are maintained and fuzzed for such
+// input, where stb_image is not (a 600-byte JPEG made the stb_image build in Debian's libraries
+// read out of bounds: tests/data/fuzz-regressions/preview-stb-jpeg-segv.jpg). Only the scaling,
+// plain arithmetic on buffers of known size, is stb's.
 #include "core/io/image_preview.h"
 
 #include <algorithm>
-#include <climits>
 #include <cmath>
-#include <memory>
+#include <cstring>
 #include <string>
 
-#include <stb_image.h>
+#include <png.h>
 #include <stb_image_resize.h>
-#include <stb_image_write.h>
+#include <turbojpeg.h>
 
 #include "core/io/image_info.h"
 
 namespace veneer::core {
 namespace {
 
-void append_bytes(void* context, void* data, int size) {
-  auto* out = static_cast<std::vector<uint8_t>*>(context);
-  const auto* p = static_cast<const uint8_t*>(data);
-  out->insert(out->end(), p, p + size);
+struct Pixels {
+  int width = 0, height = 0, channels = 0;  // channels: 1 grey, 2 grey + alpha, 3 RGB, 4 RGBA
+  std::vector<uint8_t> data;
+};
+
+Status too_big(uint64_t w, uint64_t h) {
+  return too_large("image of " + std::to_string(w) + "x" + std::to_string(h) + " pixels is too large to preview");
+}
+
+// A read that fails frees what it allocated; the destructor covers every return.
+struct PngReader {
+  png_image image;
+  PngReader() {
+    std::memset(&image, 0, sizeof image);
+    image.version = PNG_IMAGE_VERSION;
+  }
+  ~PngReader() { png_image_free(&image); }
+};
+
+Result<Pixels> decode_png(const std::vector<uint8_t>& bytes, const PreviewOptions& o, bool* too_small) {
+  PngReader r;
+  if (!png_image_begin_read_from_memory(&r.image, bytes.data(), bytes.size())) return corrupt("PNG header does not parse");
+  const uint64_t w = r.image.width, h = r.image.height;
+  if (w == 0 || h == 0) return corrupt("PNG has no pixels");
+  if (std::max(w, h) <= uint64_t(o.max_side)) {
+    *too_small = true;
+    return Pixels{};
+  }
+  if (w * h > o.max_source_pixels) return too_big(w, h);
+  const bool colour = r.image.format & PNG_FORMAT_FLAG_COLOR, alpha = r.image.format & PNG_FORMAT_FLAG_ALPHA;
+  r.image.format = colour ? (alpha ? PNG_FORMAT_RGBA : PNG_FORMAT_RGB) : (alpha ? PNG_FORMAT_GA : PNG_FORMAT_GRAY);
+  Pixels p;
+  p.width = int(w);
+  p.height = int(h);
+  p.channels = int(PNG_IMAGE_PIXEL_CHANNELS(r.image.format));
+  p.data.resize(size_t(PNG_IMAGE_SIZE(r.image)));
+  if (!png_image_finish_read(&r.image, nullptr, p.data.data(), 0, nullptr)) return corrupt("PNG does not decode");
+  return p;
+}
+
+struct Tj {
+  tjhandle h;
+  explicit Tj(tjhandle handle) : h(handle) {}
+  ~Tj() {
+    if (h) tjDestroy(h);
+  }
+};
+
+Result<Pixels> decode_jpeg(const std::vector<uint8_t>& bytes, const PreviewOptions& o, bool* too_small) {
+  Tj tj(tjInitDecompress());
+  if (!tj.h) return internal_error("cannot start a JPEG decoder");
+  int w = 0, h = 0, subsamp = 0, space = 0;
+  if (bytes.size() > 0xffffffffu || tjDecompressHeader3(tj.h, bytes.data(), (unsigned long)bytes.size(), &w, &h, &subsamp, &space) != 0 ||
+      w <= 0 || h <= 0)
+    return corrupt("JPEG header does not parse");
+  if (std::max(w, h) <= o.max_side) {
+    *too_small = true;
+    return Pixels{};
+  }
+  if (uint64_t(w) * uint64_t(h) > o.max_source_pixels) return too_big(uint64_t(w), uint64_t(h));
+  if (space == TJCS_CMYK || space == TJCS_YCCK) return Status(StatusCode::kUnsupportedFormat, "no preview of a CMYK JPEG");
+  Pixels p;
+  p.width = w;
+  p.height = h;
+  p.channels = space == TJCS_GRAY ? 1 : 3;
+  p.data.resize(size_t(w) * size_t(h) * size_t(p.channels));
+  // a warning (corrupt data the decoder could step over) counts as an error: no half image
+  if (tjDecompress2(tj.h, bytes.data(), (unsigned long)bytes.size(), p.data.data(), w, 0, h, p.channels == 1 ? TJPF_GRAY : TJPF_RGB,
+                    TJFLAG_STOPONWARNING) != 0)
+    return corrupt("JPEG does not decode");
+  return p;
+}
+
+Status encode_jpeg(const Pixels& p, int quality, std::vector<uint8_t>* out) {
+  Tj tj(tjInitCompress());
+  if (!tj.h) return internal_error("cannot start a JPEG encoder");
+  unsigned char* buf = nullptr;
+  unsigned long size = 0;
+  const bool grey = p.channels == 1;
+  if (tjCompress2(tj.h, p.data.data(), p.width, 0, p.height, grey ? TJPF_GRAY : TJPF_RGB, &buf, &size, grey ? TJSAMP_GRAY : TJSAMP_420,
+                  std::clamp(quality, 1, 100), 0) != 0) {
+    if (buf) tjFree(buf);
+    return internal_error("JPEG encoding failed");
+  }
+  out->assign(buf, buf + size);
+  tjFree(buf);
+  return Status::ok();
+}
+
+Status encode_png(const Pixels& p, std::vector<uint8_t>* out) {
+  png_image image;
+  std::memset(&image, 0, sizeof image);
+  image.version = PNG_IMAGE_VERSION;
+  image.width = png_uint_32(p.width);
+  image.height = png_uint_32(p.height);
+  image.format = p.channels == 4 ? PNG_FORMAT_RGBA : p.channels == 3 ? PNG_FORMAT_RGB : p.channels == 2 ? PNG_FORMAT_GA : PNG_FORMAT_GRAY;
+  png_alloc_size_t size = 0;
+  if (!png_image_write_to_memory(&image, nullptr, &size, 0, p.data.data(), 0, nullptr)) return internal_error("PNG encoding failed");
+  out->resize(size_t(size));
+  if (!png_image_write_to_memory(&image, out->data(), &size, 0, p.data.data(), 0, nullptr)) return internal_error("PNG encoding failed");
+  out->resize(size_t(size));
+  return Status::ok();
 }
 
 }  // namespace
@@ -28,65 +130,47 @@ Result<Preview> make_preview(const Image& source, const PreviewOptions& options)
   if (mime != "image/png" && mime != "image/jpeg")
     return Status(StatusCode::kUnsupportedFormat, "no preview of " + (mime.empty() ? std::string("an unknown format") : mime));
   if (options.max_side < 1) return invalid_input("preview size must be at least one pixel");
-  int w = 0, h = 0, channels = 0;
-  if (!image_dimensions(source.bytes, &w, &h, &channels) || w <= 0 || h <= 0) {
-    // stb also refuses headers beyond a gigabyte of pixels: say so for a PNG, whose size is
-    // at a fixed place
-    const auto& b = source.bytes;
-    if (mime == "image/png" && b.size() >= 24) {
-      auto be32 = [&](size_t at) { return uint64_t(b[at]) << 24 | uint64_t(b[at + 1]) << 16 | uint64_t(b[at + 2]) << 8 | b[at + 3]; };
-      if (be32(16) * be32(20) > options.max_source_pixels)
-        return too_large("image of " + std::to_string(be32(16)) + "x" + std::to_string(be32(20)) + " pixels is too large to preview");
-    }
-    return corrupt("image header does not parse");
-  }
-  if (std::max(w, h) <= options.max_side)
-    return Status(StatusCode::kUnsupportedFormat, "image is no larger than its preview would be");
-  if (uint64_t(w) * uint64_t(h) > options.max_source_pixels)
-    return too_large("image of " + std::to_string(w) + "x" + std::to_string(h) + " pixels is too large to preview");
+  bool too_small = false;
+  auto decoded = mime == "image/png" ? decode_png(source.bytes, options, &too_small) : decode_jpeg(source.bytes, options, &too_small);
+  if (!decoded.is_ok()) return decoded.status();
+  if (too_small) return Status(StatusCode::kUnsupportedFormat, "image is no larger than its preview would be");
+  Pixels& src = *decoded;
 
-  // grey and grey+alpha stay as they are; palette and RGB decode to RGB(A)
-  const int want = channels <= 2 ? channels : channels == 4 ? 4 : 3;
-  int dw = 0, dh = 0, dc = 0;
-  std::unique_ptr<stbi_uc, void (*)(void*)> pixels(
-      stbi_load_from_memory(source.bytes.data(), int(source.bytes.size()), &dw, &dh, &dc, want), stbi_image_free);
-  if (!pixels || dw != w || dh != h) return corrupt("image does not decode");
-
+  const int w = src.width, h = src.height, n = src.channels;
   const double scale = double(options.max_side) / double(std::max(w, h));
   Preview out;
   out.source_width = w;
   out.source_height = h;
   out.width = std::max(1, int(std::lround(w * scale)));
   out.height = std::max(1, int(std::lround(h * scale)));
-  std::vector<uint8_t> small(size_t(out.width) * size_t(out.height) * size_t(want));
-  const int alpha = want == 2 ? 1 : want == 4 ? 3 : STBIR_ALPHA_CHANNEL_NONE;
-  if (!stbir_resize_uint8_generic(pixels.get(), w, h, 0, small.data(), out.width, out.height, 0, want, alpha, 0,
-                                  STBIR_EDGE_CLAMP, STBIR_FILTER_BOX, STBIR_COLORSPACE_LINEAR, nullptr))
+  Pixels small;
+  small.width = out.width;
+  small.height = out.height;
+  small.channels = n;
+  small.data.resize(size_t(out.width) * size_t(out.height) * size_t(n));
+  const int alpha = n == 2 ? 1 : n == 4 ? 3 : STBIR_ALPHA_CHANNEL_NONE;
+  if (!stbir_resize_uint8_generic(src.data.data(), w, h, 0, small.data.data(), out.width, out.height, 0, n, alpha, 0, STBIR_EDGE_CLAMP,
+                                  STBIR_FILTER_BOX, STBIR_COLORSPACE_LINEAR, nullptr))
     return internal_error("image resize failed");
-  pixels.reset();
+  src.data = {};
 
   bool opaque = true;
   if (alpha != STBIR_ALPHA_CHANNEL_NONE)
-    for (size_t i = size_t(alpha); i < small.size() && opaque; i += size_t(want)) opaque = small[i] == 255;
+    for (size_t i = size_t(alpha); i < small.data.size() && opaque; i += size_t(n)) opaque = small.data[i] == 255;
   out.image.name = source.name;
   if (opaque) {
-    // drop the alpha channel a JPEG cannot carry
-    int comp = want;
-    if (alpha != STBIR_ALPHA_CHANNEL_NONE) {
-      comp = want - 1;
-      size_t n = 0;
-      for (size_t i = 0; i < small.size(); i += size_t(want))
-        for (int k = 0; k < comp; ++k) small[n++] = small[i + size_t(k)];
-      small.resize(n);
+    if (alpha != STBIR_ALPHA_CHANNEL_NONE) {  // drop the alpha channel a JPEG cannot carry
+      size_t k = 0;
+      for (size_t i = 0; i < small.data.size(); i += size_t(n))
+        for (int c = 0; c < n - 1; ++c) small.data[k++] = small.data[i + size_t(c)];
+      small.data.resize(k);
+      small.channels = n - 1;
     }
     out.image.mime_type = "image/jpeg";
-    if (!stbi_write_jpg_to_func(append_bytes, &out.image.bytes, out.width, out.height, comp, small.data(),
-                                std::clamp(options.jpeg_quality, 1, 100)))
-      return internal_error("JPEG encoding failed");
+    VENEER_RETURN_IF_ERROR(encode_jpeg(small, options.jpeg_quality, &out.image.bytes));
   } else {
     out.image.mime_type = "image/png";
-    if (!stbi_write_png_to_func(append_bytes, &out.image.bytes, out.width, out.height, want, small.data(), out.width * want))
-      return internal_error("PNG encoding failed");
+    VENEER_RETURN_IF_ERROR(encode_png(small, &out.image.bytes));
   }
   return out;
 }

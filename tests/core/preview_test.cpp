@@ -3,10 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <string>
 
 #include <stb_image.h>
 #include <stb_image_write.h>
+#include <zlib.h>
 
 #include "core/io/image_preview.h"
 
@@ -123,9 +126,7 @@ TEST(Preview, GreyStaysGrey) {
   EXPECT_EQ(p->image.mime_type, "image/jpeg");
   EXPECT_EQ(p->width, 128);
   EXPECT_EQ(p->height, 256);
-  const Decoded d = decode(p->image.bytes);  // stb writes a grey JPEG in colour: R = G = B
-  ASSERT_FALSE(d.px.empty());
-  for (size_t i = 0; i + 2 < d.px.size(); i += size_t(d.comp)) ASSERT_LE(std::abs(int(d.px[i]) - int(d.px[i + 2])), 2) << i;
+  EXPECT_EQ(decode(p->image.bytes).comp, 1);
   auto ga = core::make_preview(png(512, 512, 2, pixels(512, 512, 2, [](int, int y) { return uint8_t(y < 256 ? 128 : 255); })));
   ASSERT_TRUE(ga.is_ok());
   EXPECT_EQ(ga->image.mime_type, "image/png");
@@ -162,8 +163,8 @@ TEST(Preview, CorruptAndOversizedImagesAreRefusedWithoutDecoding) {
   core::Image header_only = good;
   header_only.bytes.resize(12);
   EXPECT_EQ(core::make_preview(header_only).status().code(), StatusCode::kCorrupt);
-  // headers that claim 20000 x 15000 and 100000 x 100000 pixels (stb does not check the chunk
-  // CRC): refused before any pixel is decoded
+  // headers that claim 20000 x 15000 and 100000 x 100000 pixels (with a right CRC): refused
+  // before any pixel is decoded
   for (uint32_t side : {20000u, 100000u}) {
     core::Image bomb = good;
     const uint32_t other = side == 20000u ? 15000u : side;
@@ -171,6 +172,9 @@ TEST(Preview, CorruptAndOversizedImagesAreRefusedWithoutDecoding) {
     const uint8_t hb[4] = {uint8_t(other >> 24), uint8_t(other >> 16), uint8_t(other >> 8), uint8_t(other)};
     std::memcpy(&bomb.bytes[16], wb, 4);  // IHDR width and height, big-endian
     std::memcpy(&bomb.bytes[20], hb, 4);
+    const uint32_t crc = uint32_t(crc32(0, &bomb.bytes[12], 17));  // chunk type + IHDR data
+    const uint8_t cb[4] = {uint8_t(crc >> 24), uint8_t(crc >> 16), uint8_t(crc >> 8), uint8_t(crc)};
+    std::memcpy(&bomb.bytes[29], cb, 4);
     auto b = core::make_preview(bomb);
     EXPECT_EQ(b.status().code(), StatusCode::kTooLarge) << side << ": " << b.status().to_string();
   }
@@ -179,6 +183,24 @@ TEST(Preview, CorruptAndOversizedImagesAreRefusedWithoutDecoding) {
   EXPECT_EQ(core::make_preview(good, tight).status().code(), StatusCode::kTooLarge);
   tight.max_source_pixels = 800 * 800;
   EXPECT_TRUE(core::make_preview(good, tight).is_ok());
+}
+
+// A JPEG that made the stb_image in Debian's libraries read out of bounds (found by
+// tests/fuzz/preview_fuzzer.cpp): refused as corrupt, read within its bytes (the ASan run of
+// this test would say otherwise).
+TEST(Preview, AJpegThatBrokeStbImageIsRefusedCleanly) {
+  std::FILE* f = std::fopen((std::string(VENEER_TEST_DATA_DIR) + "/fuzz-regressions/preview-stb-jpeg-segv.jpg").c_str(), "rb");
+  ASSERT_NE(f, nullptr);
+  core::Image im;
+  im.mime_type = "image/jpeg";
+  for (int c; (c = std::fgetc(f)) != EOF;) im.bytes.push_back(uint8_t(c));
+  std::fclose(f);
+  ASSERT_GT(im.bytes.size(), 100u);
+  core::PreviewOptions o;
+  o.max_side = 16;  // as the fuzzer ran it: the image is 40 x 24
+  auto p = core::make_preview(im, o);
+  ASSERT_FALSE(p.is_ok());
+  EXPECT_EQ(p.status().code(), StatusCode::kCorrupt) << p.status().to_string();
 }
 
 }  // namespace

@@ -1,11 +1,13 @@
-# libFuzzer targets beyond the decoders' (proto/fuzz): the upload importer, the manifest reader
-# and our request parsing. clang only; scripts/fuzz builds and runs them.
+# libFuzzer targets beyond the decoders' (proto/fuzz): the upload importer, the manifest reader,
+# texture previews (stb_image on uploaded images) and our request parsing. clang only; scripts/fuzz builds and runs them.
 add_executable(fuzz_import import_fuzzer.cpp)
 target_link_libraries(fuzz_import PRIVATE veneer_core TinyGLTF::TinyGLTF)
 add_executable(fuzz_manifest manifest_fuzzer.cpp)
 target_link_libraries(fuzz_manifest PRIVATE veneer_proto TinyGLTF::TinyGLTF)
+add_executable(fuzz_preview preview_fuzzer.cpp)
+target_link_libraries(fuzz_preview PRIVATE veneer_core TinyGLTF::TinyGLTF)
 add_executable(fuzz_request request_fuzzer.cpp)
 target_link_libraries(fuzz_request PRIVATE veneer_server TinyGLTF::TinyGLTF)
-foreach(t fuzz_import fuzz_manifest fuzz_request)
+foreach(t fuzz_import fuzz_manifest fuzz_preview fuzz_request)
   target_link_options(${t} PRIVATE -fsanitize=fuzzer)
 endforeach()
