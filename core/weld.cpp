@@ -2,6 +2,7 @@
 #include <cmath>
 #include <cstring>
 #include <unordered_map>
+#include <unordered_set>
 
 #include "core/io/import.h"
 
@@ -95,6 +96,18 @@ size_t weld(Mesh& mesh, double epsilon) {
   };
 
   size_t dropped = 0;
+  // a triangle on the same three positions, wound the same way, as an earlier one adds nothing
+  // visible and made the decimator quadratic (100,000 copies of one triangle took 23 s); the
+  // opposite winding (the back of a two-sided card) stays
+  struct TriKey {
+    uint32_t p[3];
+    bool operator==(const TriKey& o) const { return p[0] == o.p[0] && p[1] == o.p[1] && p[2] == o.p[2]; }
+  };
+  struct TriHash {
+    size_t operator()(const TriKey& k) const { return size_t(mix(mix(k.p[0], k.p[1]), k.p[2])); }
+  };
+  std::unordered_set<TriKey, TriHash> seen;
+  seen.reserve(mesh.triangles.size());
   out.triangles.reserve(mesh.triangles.size());
   out.triangle_material.reserve(mesh.triangles.size());
   out.triangle_part.reserve(mesh.triangles.size());
@@ -104,6 +117,12 @@ size_t weld(Mesh& mesh, double epsilon) {
     uint32_t p1 = position_remap[mesh.wedge_position[tri[1]]];
     uint32_t p2 = position_remap[mesh.wedge_position[tri[2]]];
     if (p0 == p1 || p1 == p2 || p0 == p2) {
+      ++dropped;
+      continue;
+    }
+    // the same rotation for every start corner: the smallest position first
+    TriKey key = p0 < p1 && p0 < p2 ? TriKey{{p0, p1, p2}} : p1 < p2 ? TriKey{{p1, p2, p0}} : TriKey{{p2, p0, p1}};
+    if (!seen.insert(key).second) {
       ++dropped;
       continue;
     }

@@ -142,7 +142,6 @@ std::string mime_type(const std::string& name) {
 bool etag_matches(const Request& req, const std::string& etag) {
   if (!req.has_header("If-None-Match")) return false;
   std::string v = req.get_header_value("If-None-Match");
-  if (v.find('*') != std::string::npos) return true;
   size_t p = 0;
   while (p < v.size()) {
     size_t comma = v.find(',', p);
@@ -151,6 +150,7 @@ bool etag_matches(const Request& req, const std::string& etag) {
     size_t b = item.find_first_not_of(" \t"), e = item.find_last_not_of(" \t");
     if (b == std::string::npos) continue;
     item = item.substr(b, e - b + 1);
+    if (item == "*") return true;  // the field is "*" (any current representation), not a value with a star in it
     if (item.rfind("W/", 0) == 0) item = item.substr(2);
     if (item == etag) return true;
   }

@@ -400,7 +400,10 @@ Status Store::discard_outputs(const std::string& id) {
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator(model_dir(id), ec)) {
     std::string name = entry.path().filename().string();
-    if (name == "status.json" || name == "name.txt" || starts_with(name, "source.")) continue;
+    // another request may be writing a file of this model under a temporary name (two uploads of
+    // the same bytes at once: the second one's source): removing it made that rename fail with a
+    // 500; leftovers are cleaned at the next open()
+    if (name == "status.json" || name == "name.txt" || starts_with(name, "source.") || starts_with(name, kTmpPrefix)) continue;
     std::error_code e;
     fs::remove_all(entry.path(), e);
     if (e) return io_error("cannot remove " + entry.path().string() + ": " + e.message());

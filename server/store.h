@@ -102,8 +102,8 @@ class Store {
   // The model's display name (name.txt, written when it was first added), or "" when it has none.
   std::string name(const std::string& id) const;
   Status set_name(const std::string& id, const std::string& name);
-  // Removes every file but the source, name.txt and status.json (before a rebuild, after a
-  // failure).
+  // Removes every file but the source, name.txt, status.json and files being written (temporary
+  // names: another request's; open() cleans leftovers) (before a rebuild, after a failure).
   Status discard_outputs(const std::string& id);
   // Deletes the model directory (renamed away first, so it disappears at once).
   Status remove(const std::string& id);

@@ -978,10 +978,11 @@ const WEBGL_WRAPPINGS = { 33071: THREE.ClampToEdgeWrapping, 33648: THREE.Mirrore
 // MeshStandardMaterials from the manifest's glTF materials, with GLTFLoader's conventions (so the
 // progressive model and the original GLB look alike). Textures load in the background: first
 // the manifest's previews (FORMAT.md "previews": a few KB each) where there are any, then, once
-// every preview is in, the full images, which replace the previews' pixels in the same
-// THREE.Texture objects. `ready` resolves when every texture has an image (a preview or the
-// full one), `full` when every full image is in. With usePreviews false only full images load;
-// with previewsOnly a texture that has a preview keeps it (thumbnails).
+// every preview is in, the full images, each in a new THREE.Texture that takes the preview's
+// place in its material. `ready` resolves when every texture has an image (a preview or the
+// full one), `full` when no texture will change any more (every full image is in). With
+// usePreviews false only full images load; with previewsOnly a texture that has a preview keeps
+// it (thumbnails), and `full` follows `ready`.
 // onBytes(n) counts the bytes of each image fetched.
 function buildMaterials(manifest, baseUrl, hasColors, hasNormals, usePreviews, previewsOnly, onBytes) {
   const g = manifest.gltf;
@@ -1124,7 +1125,10 @@ export class VeneerModel extends EventTarget {
   //   workerUrl, errorPixels (screen-space budget of update(), default 1), autoCoarsen (false),
   //   prefetch (batches fetched ahead, default 2), previews (texture the first frames with the
   //   manifest's small previews, then the full images; default true), previewsOnly (keep the
-  //   previews, never fetch the full images they stand for: thumbnails; default false)
+  //   previews, never fetch the full images they stand for: thumbnails; default false).
+  // Events: 'base', 'progress', 'batch', 'error', and 'textures' twice: {full: false} when every
+  // texture shows an image (texturesReady), {full: true} when none will change any more
+  // (texturesFull)
   constructor(url, options = {}) {
     super();
     this.url = new URL(url, globalThis.location ? globalThis.location.href : undefined).href.replace(/\/+$/, '');

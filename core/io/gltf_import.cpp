@@ -18,6 +18,29 @@
 namespace veneer::core {
 namespace {
 
+constexpr size_t kMaxJsonDepth = 256;
+
+// The deepest nesting of arrays and objects in a JSON text (strings skipped), without parsing it.
+size_t json_nesting_depth(const std::string& text) {
+  size_t depth = 0, deepest = 0;
+  bool in_string = false, escaped = false;
+  for (char ch : text) {
+    if (in_string) {
+      if (escaped) escaped = false;
+      else if (ch == '\\') escaped = true;
+      else if (ch == '"') in_string = false;
+    } else if (ch == '"') {
+      in_string = true;
+    } else if (ch == '[' || ch == '{') {
+      deepest = std::max(deepest, ++depth);
+    } else if ((ch == ']' || ch == '}') && depth > 0) {
+      --depth;
+    }
+  }
+  return deepest;
+}
+
+
 using nlohmann::json;
 
 // ---------------------------------------------------------------------------------------------
@@ -448,6 +471,10 @@ Result<Asset> import_gltf(const std::vector<uint8_t>& bytes, bool binary, const 
     json_text.assign(bytes.begin(), bytes.end());
   }
 
+  // tinygltf parses recursively: 20,000 nested arrays in "extras" overflowed the stack of the
+  // thread that read an upload (a crash of veneer serve); no glTF needs a fraction of this
+  if (json_nesting_depth(json_text) > kMaxJsonDepth)
+    return corrupt("glTF JSON nests deeper than " + std::to_string(kMaxJsonDepth) + " levels");
   json doc;
   try {
     doc = json::parse(json_text);

@@ -107,8 +107,13 @@ Status assemble_mesh(std::vector<SourcePrimitive>& prims, const ImportOptions& o
   }
   if (flat_filled) asset->warnings.push_back("computed flat normals for " + std::to_string(flat_filled) + " primitive(s) without NORMAL");
   if (m.triangles.empty()) return invalid_input("the file has no triangles");
+  // finite coordinates can still overflow the float range through a node transform (a scale of
+  // 1e39): refused here, not left for the build to fail on
+  for (const Vec3& p : m.positions)
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]))
+      return invalid_input("a position is beyond the float range after its node transforms");
   size_t dropped = weld(m, options.weld_epsilon);
-  if (dropped) asset->warnings.push_back("dropped " + std::to_string(dropped) + " degenerate triangle(s)");
+  if (dropped) asset->warnings.push_back("dropped " + std::to_string(dropped) + " degenerate or repeated triangle(s)");
   if (m.triangles.empty()) return invalid_input("the file has no triangles that are not degenerate");
   asset->mesh = std::move(m);
   return Status::ok();

@@ -9,7 +9,8 @@
 // After reading, coincident positions are welded across primitives and parts (exactly by
 // default, or within ImportOptions::weld_epsilon) and identical wedges are merged, so a UV seam
 // becomes a wedge difference instead of a mesh border. Triangles that become degenerate (two
-// corners on one position) are dropped with a warning.
+// corners on one position) or repeat an earlier one (the same positions, wound the same way)
+// are dropped with a warning.
 //
 // Errors (all from untrusted bytes, never a crash): kCorrupt (truncated, bad JSON, index or
 // accessor out of range), kInvalidInput (NaN/Inf, no triangles), kUnsupportedFormat (unknown
@@ -65,7 +66,8 @@ Result<Asset> import_memory(const std::vector<uint8_t>& bytes, FileFormat format
 Result<Asset> import_file(const std::string& path, ImportOptions options = {});
 
 // Welds positions and merges identical wedges in place (import does this already); drops
-// triangles left with repeated positions and returns how many were dropped.
+// triangles left with repeated positions, and repeats of an earlier triangle (same positions in
+// the same cyclic order; the opposite winding stays), and returns how many were dropped.
 size_t weld(Mesh& mesh, double epsilon);
 
 }  // namespace veneer::core

@@ -197,6 +197,59 @@ TEST(BadInput, ObjNanVertexIsInvalid) {
   expect_error(import_bytes({s.begin(), s.end()}), StatusCode::kInvalidInput, "NaN");
 }
 
+// 20,000 nested arrays in "extras" overflowed tinygltf's recursive parser (a crash of veneer
+// serve on upload); 200 levels are still read
+TEST(BadInput, DeeplyNestedJsonIsCorruptNotACrash) {
+  for (size_t depth : {200u, 20000u}) {
+    SCOPED_TRACE(depth);
+    std::vector<uint8_t> b = Gltf::cube().bytes();
+    std::string text(b.begin(), b.end());
+    ASSERT_EQ(text.back(), '}');
+    text.pop_back();
+    text += ", \"extras\": " + std::string(depth, '[') + std::string(depth, ']') + "}";
+    Status st = import_bytes({text.begin(), text.end()});
+    if (depth == 200u) {
+      EXPECT_TRUE(st.is_ok()) << st.to_string();
+    } else {
+      expect_error(st, StatusCode::kCorrupt, "nests deeper");
+    }
+  }
+  // brackets inside strings do not count
+  std::vector<uint8_t> b = Gltf::cube().bytes();
+  std::string text(b.begin(), b.end());
+  text.pop_back();
+  text += ", \"extras\": {\"note\": \"" + std::string(5000, '[') + "\\\"\"}}";
+  EXPECT_TRUE(import_bytes({text.begin(), text.end()}).is_ok());
+}
+
+// a node scale of 1e39 takes float positions past the float range: refused at import, where
+// it used to fail the build later as an internal error
+TEST(BadInput, ATransformBeyondTheFloatRangeIsInvalid) {
+  Gltf g = Gltf::cube();
+  g.doc["nodes"][0]["scale"] = {1e39, 1e39, 1e39};
+  g.doc["nodes"][0].erase("matrix");
+  expect_error(import_bytes(g.bytes()), StatusCode::kInvalidInput, "float range");
+  g.doc["nodes"][0]["scale"] = {1e30, 1e30, 1e30};
+  EXPECT_TRUE(import_bytes(g.bytes()).is_ok());
+}
+
+// 100,000 copies of one triangle made the decimator take 23 s (and a 12 MB file ran for
+// hours, holding the build queue): repeats are dropped on import; the other winding, the
+// back of a two-sided card, stays
+TEST(BadInput, RepeatedTrianglesAreDroppedAndTheBackFaceKept) {
+  std::string s = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\n";
+  for (int i = 0; i < 100000; ++i) s += i % 3 == 0 ? "f 1 2 3\n" : i % 3 == 1 ? "f 2 3 1\n" : "f 3 1 2\n";
+  s += "f 1 3 2\nf 2 4 3\n";
+  core::ImportOptions o;
+  o.allow_external_files = false;
+  auto a = core::import_memory({s.begin(), s.end()}, core::FileFormat::kObj, o);
+  ASSERT_TRUE(a.is_ok()) << a.status().to_string();
+  EXPECT_EQ(a->mesh.triangle_count(), 3u);  // one of the copies, its back, and the other triangle
+  bool warned = false;
+  for (const std::string& w : a->warnings) warned |= w.find("99999 degenerate or repeated") != std::string::npos;
+  EXPECT_TRUE(warned);
+}
+
 TEST(BadInput, ObjMtllibIsRefusedForUploads) {
   std::string s = "mtllib ../../secret.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
   expect_error(import_bytes({s.begin(), s.end()}, false), StatusCode::kForbidden);

@@ -11,6 +11,7 @@
 #include <map>
 #include <fstream>
 #include <limits>
+#include <thread>
 
 #include <fcntl.h>
 #include <signal.h>
@@ -398,6 +399,10 @@ TEST(Http, EtagsRangesAndCacheHeaders) {
   EXPECT_EQ(not_modified->get_header_value("ETag"), etag);
   EXPECT_EQ(c.Get(url.c_str(), {{"If-None-Match", "\"00000000000000000000000000000000\", " + etag}})->status, 304);
   EXPECT_EQ(c.Get(url.c_str(), {{"If-None-Match", "\"00000000000000000000000000000000\""}})->status, 200);
+  // "*" alone matches any current representation; a value with a star in it is just a value
+  EXPECT_EQ(c.Get(url.c_str(), {{"If-None-Match", "*"}})->status, 304);
+  EXPECT_EQ(c.Get(url.c_str(), {{"If-None-Match", "\"nope*\""}})->status, 200);
+  EXPECT_EQ(c.Get(url.c_str(), {{"If-None-Match", "\"a\", *"}})->status, 304);
   // the manifest and lod.glb carry ETags too
   auto m = c.Get(("/v1/models/" + id).c_str());
   EXPECT_EQ(c.Get(("/v1/models/" + id).c_str(), {{"If-None-Match", m->get_header_value("ETag")}})->status, 304);
@@ -604,6 +609,42 @@ TEST(Http, CorsForConfiguredOriginsOnly) {
   ASSERT_TRUE(err);
   EXPECT_EQ(err->status, 400);
   EXPECT_EQ(err->get_header_value("Access-Control-Allow-Origin"), "https://shop.example");
+}
+
+// The same new model uploaded by many clients at once: every one gets 202 or 200 and one id.
+// A build that started while another request was still writing its copy of the source removed
+// that request's temporary file, and the request failed with a 500 (io_error).
+TEST(Http, ConcurrentUploadsOfTheSameModelAllSucceed) {
+  test::TempDir dir;
+  RunningServer srv(options_for(dir));
+  std::string obj;  // a 300 x 300 grid as OBJ text, about 7 MB
+  const int n = 300;
+  for (int y = 0; y <= n; ++y)
+    for (int x = 0; x <= n; ++x) obj += "v " + std::to_string(x) + " " + std::to_string(y) + " " + std::to_string((x * y) % 7) + "\n";
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      const int a = y * (n + 1) + x + 1, b = a + 1, c = a + n + 1, d = c + 1;
+      obj += "f " + std::to_string(a) + " " + std::to_string(b) + " " + std::to_string(d) + "\nf " + std::to_string(a) + " " +
+             std::to_string(d) + " " + std::to_string(c) + "\n";
+    }
+  const std::vector<uint8_t> body = bytes_of(obj);
+  std::vector<int> status(12, 0);
+  std::vector<std::string> ids(status.size());
+  std::vector<std::thread> threads;
+  for (size_t i = 0; i < status.size(); ++i)
+    threads.emplace_back([&, i] {
+      auto c = srv.client();
+      auto r = post_model(c, body, "?name=grid.obj");
+      status[i] = r ? r->status : -1;
+      if (r) ids[i] = test::json_of(r).value("id", "");
+    });
+  for (auto& t : threads) t.join();
+  for (size_t i = 0; i < status.size(); ++i) {
+    EXPECT_TRUE(status[i] == 202 || status[i] == 200) << "request " << i << ": " << status[i];
+    EXPECT_EQ(ids[i], ids[0]);
+  }
+  auto c = srv.client();
+  EXPECT_EQ(test::wait_built(c, ids[0]), 200);
 }
 
 TEST(Http, FullQueueAnswers503WithRetryAfter) {
