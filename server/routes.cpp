@@ -18,7 +18,8 @@
 //
 // Errors are JSON {"code", "message"}; codes are core::status_code_name() for Status errors
 // (mapped to HTTP statuses by http_status() below, the one table) plus bad_request (400),
-// unauthorized (401), conflict (409), queue_full (503) and method/route not_found (404).
+// unauthorized (401), conflict (409), length_required (411: a chunked upload), queue_full (503)
+// and method/route not_found (404).
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -794,9 +795,26 @@ void install_routes(Service::Impl& ctx) {
     res.status = 204;
   });
 
-  svr.set_pre_routing_handler([](const Request&, Response&) {
+  // Runs after the headers, before httplib reads a body: what must not cost a body's memory is
+  // answered here.
+  svr.set_pre_routing_handler([&ctx](const Request& req, Response& res) {
     t_request = RequestContext{};
     t_request.start = Clock::now();
+    const bool with_body = req.method == "POST" || req.method == "PUT" || req.method == "PATCH";
+    if (!with_body) return httplib::Server::HandlerResponse::Unhandled;
+    // httplib reads a chunked body whole and without the upload limit (an 11 MB model passed
+    // --max-upload 1MB, and 300 MB were held before a 401): bodies must say their length
+    const std::string te = req.get_header_value("Transfer-Encoding");
+    if (!te.empty() && te != "identity") {
+      t_request.route = "upload_refused";
+      fail(res, 411, "length_required", "send the upload with a Content-Length (chunked request bodies are not accepted)");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    // an upload without the token is refused before its body is read
+    if (req.method == "POST" && req.path == "/v1/models" && !authorized(ctx, req, res)) {
+      t_request.route = "upload_refused";
+      return httplib::Server::HandlerResponse::Handled;
+    }
     return httplib::Server::HandlerResponse::Unhandled;
   });
   // Runs for every response (routed or not) before it is written: CORS headers.

@@ -4,6 +4,7 @@
 // uses only draco's Decoder (DEPS.md). tinygltf 2.7 refuses Draco primitives whose indices
 // accessor has no bufferView, so the JSON is patched before tinygltf sees it.
 #include <algorithm>
+#include <functional>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -42,6 +43,54 @@ size_t json_nesting_depth(const std::string& text) {
 
 
 using nlohmann::json;
+
+size_t array_size(const json& doc, const char* key) {
+  return doc.contains(key) && doc[key].is_array() ? doc[key].size() : 0;
+}
+
+bool index_below(const json& j, size_t n) { return j.is_number_unsigned() && j.get<uint64_t>() < n; }
+
+// Materials name textures, textures name images and samplers, by index: an index past its
+// array is refused (passed through, it made every served GLB invalid glTF). Texture infos are
+// the objects a material holds under a key ending in "Texture", at any depth (its extensions'
+// too); an image source may also sit in a texture's extensions (EXT_texture_webp, KHR_texture_basisu).
+Status check_texture_references(const json& doc) {
+  const size_t textures = array_size(doc, "textures"), images = array_size(doc, "images"), samplers = array_size(doc, "samplers");
+  if (doc.contains("textures") && doc["textures"].is_array()) {
+    for (size_t t = 0; t < textures; ++t) {
+      const json& tex = doc["textures"][t];
+      if (!tex.is_object()) return corrupt("texture " + std::to_string(t) + " is not an object");
+      if (tex.contains("source") && !index_below(tex["source"], images))
+        return corrupt("texture " + std::to_string(t) + " names an image that does not exist");
+      if (tex.contains("sampler") && !index_below(tex["sampler"], samplers))
+        return corrupt("texture " + std::to_string(t) + " names a sampler that does not exist");
+      if (tex.contains("extensions") && tex["extensions"].is_object())
+        for (const auto& [name, ext] : tex["extensions"].items())
+          if (ext.is_object() && ext.contains("source") && !index_below(ext["source"], images))
+            return corrupt("texture " + std::to_string(t) + " (" + name.substr(0, 40) + ") names an image that does not exist");
+    }
+  }
+  if (!doc.contains("materials") || !doc["materials"].is_array()) return Status::ok();
+  std::string bad;
+  std::function<void(const json&)> walk = [&](const json& j) {
+    if (!bad.empty() || !j.is_object()) return;
+    for (const auto& [key, value] : j.items()) {
+      if (!value.is_object()) continue;
+      if (key.size() >= 7 && key.compare(key.size() - 7, 7, "Texture") == 0 && value.contains("index") &&
+          !index_below(value["index"], textures)) {
+        bad = key.substr(0, 40);
+        return;
+      }
+      walk(value);
+    }
+  };
+  for (size_t m = 0; m < doc["materials"].size(); ++m) {
+    walk(doc["materials"][m]);
+    if (!bad.empty()) return corrupt("material " + std::to_string(m) + "'s " + bad + " names a texture that does not exist");
+  }
+  return Status::ok();
+}
+
 
 // ---------------------------------------------------------------------------------------------
 // small matrix helpers (column-major 4x4, double)
@@ -578,6 +627,7 @@ Result<Asset> import_gltf(const std::vector<uint8_t>& bytes, bool binary, const 
     return corrupt(e.empty() ? "glTF does not parse" : e);
   }
 
+  VENEER_RETURN_IF_ERROR(check_texture_references(doc));
   Asset asset;
   if (doc.contains("materials") && doc["materials"].is_array()) asset.materials = doc["materials"];
   if (doc.contains("textures") && doc["textures"].is_array()) asset.textures = doc["textures"];

@@ -250,6 +250,40 @@ TEST(BadInput, RepeatedTrianglesAreDroppedAndTheBackFaceKept) {
   EXPECT_TRUE(warned);
 }
 
+// A texture index past the textures, an image or sampler past theirs: passed through, each made
+// every GLB the server wrote of the model invalid glTF; now the upload is refused
+TEST(BadInput, TextureReferencesPastTheirArraysAreCorrupt) {
+  Gltf g = Gltf::cube();
+  ASSERT_FALSE(g.doc["materials"].empty());
+  ASSERT_FALSE(g.doc["textures"].empty());
+  {
+    Gltf b = g;
+    b.doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", 99}};
+    expect_error(import_bytes(b.bytes()), StatusCode::kCorrupt, "baseColorTexture");
+  }
+  {
+    Gltf b = g;  // deep inside an extension
+    b.doc["materials"][0]["extensions"]["KHR_materials_sheen"]["sheenColorTexture"] = {{"index", 7}};
+    expect_error(import_bytes(b.bytes()), StatusCode::kCorrupt, "sheenColorTexture");
+  }
+  {
+    Gltf b = g;
+    b.doc["textures"][0]["source"] = 99;
+    expect_error(import_bytes(b.bytes()), StatusCode::kCorrupt, "image");
+  }
+  {
+    Gltf b = g;
+    b.doc["textures"][0]["sampler"] = 9;
+    expect_error(import_bytes(b.bytes()), StatusCode::kCorrupt, "sampler");
+  }
+  {
+    Gltf b = g;
+    b.doc["textures"][0]["source"] = -1;
+    expect_error(import_bytes(b.bytes()), StatusCode::kCorrupt, "image");
+  }
+  EXPECT_TRUE(import_bytes(g.bytes()).is_ok());
+}
+
 TEST(BadInput, ObjMtllibIsRefusedForUploads) {
   std::string s = "mtllib ../../secret.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
   expect_error(import_bytes({s.begin(), s.end()}, false), StatusCode::kForbidden);

@@ -439,6 +439,47 @@ TEST(Http, EtagsRangesAndCacheHeaders) {
   EXPECT_TRUE(doc["paths"].contains("/v1/models/{id}/lod.glb"));
 }
 
+// A chunked upload says no length, and httplib would read it whole, past --max-upload: it is
+// refused (411) before its body is read, as is an upload without the token (401); a body with
+// a Content-Length over the limit gets 413 as before.
+TEST(Http, ChunkedAndUnauthorizedUploadsAreRefusedBeforeTheirBody) {
+  test::TempDir dir;
+  auto o = options_for(dir);
+  o.token = "s3cret-token";
+  o.max_upload = 1 << 20;
+  RunningServer srv(o);
+  auto c = srv.client();
+  const httplib::Headers auth = {{"Authorization", "Bearer s3cret-token"}};
+  const std::string big(3 << 20, 'v');
+  size_t sent = 0;
+  auto chunked = [&](const httplib::Headers& h) {
+    sent = 0;
+    return c.Post("/v1/models", h, [&](size_t, httplib::DataSink& sink) {
+      const size_t n = std::min<size_t>(64 << 10, big.size() - sent);
+      if (n) sink.write(big.data() + sent, n), sent += n;
+      if (sent == big.size()) sink.done();
+      return true;
+    }, "application/octet-stream");
+  };
+  for (const httplib::Headers& h : {auth, httplib::Headers{}}) {
+    auto r = chunked(h);
+    if (r) {  // the server may close the connection before the client has sent it all
+      EXPECT_EQ(r->status, 411);
+      EXPECT_EQ(error_code(r), "length_required");
+    }
+  }
+  auto over = post_model(c, bytes_of(big), "", auth);
+  ASSERT_TRUE(over);
+  EXPECT_EQ(over->status, 413);
+  auto anonymous = post_model(c, bytes_of(std::string(900 << 10, 'v')));
+  ASSERT_TRUE(anonymous);
+  EXPECT_EQ(anonymous->status, 401);
+  EXPECT_EQ(error_code(anonymous), "unauthorized");
+  EXPECT_EQ(json::parse(c.Get("/v1/models")->body)["total"], 0);
+  // an upload with its length and the token still works
+  EXPECT_FALSE(upload_and_build(c, *core::export_glb(test::make_grid(8)), auth).empty());
+}
+
 TEST(Http, WritesNeedTheTokenReadsDoNot) {
   test::TempDir dir;
   std::ofstream(dir.path + "/token") << "s3cret-token\n";
