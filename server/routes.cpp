@@ -159,6 +159,7 @@ bool etag_matches(const Request& req, const std::string& etag) {
 }
 
 constexpr const char* kImmutable = "public, max-age=31536000, immutable";
+constexpr size_t kEarlyRefusalBytes = size_t(1) << 20;  // uploads without the token beyond this: 401 before the body
 
 // Sends bytes with a strong ETag; 304 when the client has them. httplib applies Range headers
 // to set_content bodies (206 with Content-Range) when the status is left unset.
@@ -311,6 +312,21 @@ bool origin_allowed(const Service::Impl& ctx, const std::string& origin) {
 
 // ---- handlers ----
 
+// Holds a place of ctx.heavy for its scope, or answers 503 when none came free in time.
+struct HeavyWork {
+  Service::Impl& ctx;
+  bool entered;
+  HeavyWork(Service::Impl& c, Response& res) : ctx(c), entered(c.heavy.enter(c.options.heavy_wait_seconds)) {
+    if (!entered) {
+      res.set_header("Retry-After", "5");
+      fail(res, 503, "queue_full", "the server is busy with other uploads and levels; retry later");
+    }
+  }
+  ~HeavyWork() {
+    if (entered) ctx.heavy.leave();
+  }
+};
+
 void post_model(Service::Impl& ctx, const Request& req, Response& res) {
   if (!authorized(ctx, req, res)) return;
   const auto query = query_of(req);
@@ -336,6 +352,8 @@ void post_model(Service::Impl& ctx, const Request& req, Response& res) {
   }
   // Parse now so a broken file gets the importer's message at once (the build imports again
   // from the stored source, which is what lets it resume after a restart).
+  HeavyWork work(ctx, res);
+  if (!work.entered) return;
   auto asset = import_upload(bytes, format);
   if (!asset.is_ok()) {
     const Status& st = asset.status();
@@ -526,6 +544,9 @@ void get_lod(Service::Impl& ctx, const Request& req, Response& res) {
   }
   const std::string name = lod_cache_name(*r, *info);
   if (ctx.store->exists(id, name)) return serve_stored(ctx, req, res, id, name, "model/gltf-binary");
+  HeavyWork work(ctx, res);
+  if (!work.entered) return;
+  if (ctx.store->exists(id, name)) return serve_stored(ctx, req, res, id, name, "model/gltf-binary");  // made while waiting
   auto glb = materialize_lod(*ctx.store, id, *r);
   if (!glb.is_ok()) return fail(res, glb.status());
   size_t cached = 0;
@@ -810,8 +831,10 @@ void install_routes(Service::Impl& ctx) {
       fail(res, 411, "length_required", "send the upload with a Content-Length (chunked request bodies are not accepted)");
       return httplib::Server::HandlerResponse::Handled;
     }
-    // an upload without the token is refused before its body is read
-    if (req.method == "POST" && req.path == "/v1/models" && !authorized(ctx, req, res)) {
+    // a large upload without the token is refused before its body is read (the client may then
+    // see the connection close before the answer; a small one is read and answered as usual)
+    const size_t length = size_t(std::strtoull(req.get_header_value("Content-Length").c_str(), nullptr, 10));
+    if (req.method == "POST" && req.path == "/v1/models" && length > kEarlyRefusalBytes && !authorized(ctx, req, res)) {
       t_request.route = "upload_refused";
       return httplib::Server::HandlerResponse::Handled;
     }

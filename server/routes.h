@@ -3,6 +3,8 @@
 
 #include <httplib.h>
 
+#include <chrono>
+#include <condition_variable>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -32,12 +34,41 @@ class EtagCache {
   std::map<std::string, Entry> entries_;
 };
 
+// At most `limit` holders at once; enter() waits up to `seconds` for a place.
+class Gate {
+ public:
+  void set_limit(size_t limit) { limit_ = limit; }
+  bool enter(double seconds) {
+    std::unique_lock<std::mutex> lock(mu_);
+    if (!cv_.wait_for(lock, std::chrono::duration<double>(seconds), [&] { return used_ < limit_; })) return false;
+    ++used_;
+    return true;
+  }
+  void leave() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      --used_;
+    }
+    cv_.notify_one();
+  }
+  size_t used() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return used_;
+  }
+
+ private:
+  std::mutex mu_;
+  std::condition_variable cv_;
+  size_t limit_ = 2, used_ = 0;
+};
+
 struct Service::Impl {
   ServiceOptions options;
   std::unique_ptr<Store> store;
   std::unique_ptr<BuildQueue> builds;
   Metrics metrics;
   EtagCache etags;
+  Gate heavy;  // ServiceOptions::heavy_requests
   httplib::Server http;
   int port = 0;
   std::mutex size_mu;

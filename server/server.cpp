@@ -1,3 +1,4 @@
+#include <thread>
 #include "server/server.h"
 
 #include <cctype>
@@ -40,6 +41,7 @@ Service::~Service() { stop(); }
 Result<std::unique_ptr<Service>> Service::create(const ServiceOptions& options) {
   auto impl = std::make_unique<Impl>();
   impl->options = options;
+  impl->heavy.set_limit(options.heavy_requests ? options.heavy_requests : std::max<size_t>(2, std::thread::hardware_concurrency()));
   auto store = Store::open(options.store);
   if (!store.is_ok()) return store.status();
   impl->store = std::move(*store);

@@ -33,6 +33,12 @@ struct ServiceOptions {
   std::string web_dir;               // static viewer files ("" to serve none)
   size_t build_workers = 1;
   size_t queue_capacity = 16;        // queued builds beyond this: 503 + Retry-After
+  // Requests doing heavy work in an HTTP thread (checking an upload with the importer, writing a
+  // GLB level not cached yet) run at most this many at once (0: the number of cores, at least
+  // 2); others wait up to heavy_wait_seconds, then get 503 + Retry-After. Without it 32 such
+  // requests used every thread and 5 GB, and /healthz stopped answering.
+  size_t heavy_requests = 0;
+  double heavy_wait_seconds = 20;
   FILE* log = stderr;                // one line per request; nullptr: silent
 };
 

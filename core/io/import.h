@@ -54,7 +54,7 @@ struct ImportOptions {
 
 // Reads a zip archive (stored or deflated entries) into memory. Errors: kCorrupt, kForbidden (an
 // entry name with ".." or an absolute path), kTooLarge (over max_bytes decompressed, a ratio
-// over 1000:1, more than 4096 entries), kUnsupportedFormat (encryption, zip64, other methods).
+// over 200:1, more than 4096 entries), kUnsupportedFormat (encryption, zip64, other methods).
 Result<ZipFiles> read_zip(const std::vector<uint8_t>& zip, uint64_t max_bytes);
 
 // Guesses the format from the first bytes (GLB magic, zip magic, '{', OBJ keywords), then the name.

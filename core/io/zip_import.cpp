@@ -2,7 +2,8 @@
 // entries; zlib inflates). The archive is read from memory into a file set that the glTF and OBJ
 // importers resolve relative references against; nothing touches the filesystem.
 // Refused: entry names that are absolute or contain "..", more than 4096 entries, a total
-// decompressed size over ImportOptions::max_bytes or a ratio over 1000:1 (zip bombs), encrypted
+// decompressed size over ImportOptions::max_bytes or a ratio over 200:1 against the bytes each
+// deflate stream really uses (zip bombs, also with padding after the stream), encrypted
 // entries, and archives with no model or more than one at the top level of the model search.
 #include <zlib.h>
 
@@ -14,6 +15,10 @@
 
 namespace veneer::core {
 namespace {
+
+// The largest expansion an entry may have over the bytes its deflate stream uses. Models and
+// textures compress far less; deflate's own limit is about 1032:1.
+constexpr uint64_t kMaxRatio = 200;
 
 uint32_t le16(const uint8_t* p) { return uint32_t(p[0]) | uint32_t(p[1]) << 8; }
 uint32_t le32(const uint8_t* p) { return le16(p) | le16(p + 2) << 16; }
@@ -71,25 +76,45 @@ Result<ZipFiles> read_zip(const std::vector<uint8_t>& zip, uint64_t max_bytes) {
     if (csize == 0xffffffffu || usize == 0xffffffffu) return unsupported("zip64 archives are not supported");
     total += usize;
     if (total > max_bytes) return too_large("zip archive decompresses to more than the size limit");
-    if (usize > 1000ull * (uint64_t(csize) + 1) + 4096) return too_large("zip entry has a suspicious compression ratio: " + name);
+    if (usize > kMaxRatio * (uint64_t(csize) + 1) + 4096) return too_large("zip entry has a suspicious compression ratio: " + name);
     if (uint64_t(local) + 30 > n || le32(&zip[local]) != 0x04034b50u) return corrupt("zip local header is invalid: " + name);
     const size_t data = size_t(local) + 30 + le16(&zip[local + 26]) + le16(&zip[local + 28]);
     if (uint64_t(data) + csize > n) return corrupt("zip entry data is truncated: " + name);
-    std::vector<uint8_t> out(usize);
+    std::vector<uint8_t> out;
     if (method == 0) {
       if (csize != usize) return corrupt("stored zip entry sizes disagree: " + name);
-      std::memcpy(out.data(), &zip[data], usize);
+      out.assign(&zip[data], &zip[data] + usize);
     } else if (method == 8) {
+      // in steps, against the bytes the stream really used: the declared compressed size may
+      // count padding after the stream (a 2.1 MB zip inflated to 2.1 GB past the ratio check)
       z_stream zs{};
       if (inflateInit2(&zs, -15) != Z_OK) return internal_error("zlib inflateInit2 failed");
       zs.next_in = const_cast<Bytef*>(&zip[data]);
       zs.avail_in = csize;
-      zs.next_out = out.data();
-      zs.avail_out = usize;
-      int r = inflate(&zs, Z_FINISH);
-      size_t produced = usize - zs.avail_out;
+      int r = Z_OK;
+      while (r == Z_OK && out.size() < usize) {
+        const size_t at = out.size(), step = std::min<size_t>(usize - at, size_t(4) << 20);
+        out.resize(at + step);
+        zs.next_out = out.data() + at;
+        zs.avail_out = uInt(step);
+        r = inflate(&zs, Z_NO_FLUSH);
+        out.resize(at + step - zs.avail_out);
+        const uint64_t used = uint64_t(csize) - zs.avail_in;
+        if (out.size() > kMaxRatio * (used + 1) + 4096) {
+          inflateEnd(&zs);
+          return too_large("zip entry has a suspicious compression ratio: " + name);
+        }
+        if (r == Z_BUF_ERROR && zs.avail_in == 0) break;  // input ran out
+      }
+      if (r == Z_OK && out.size() == usize) {  // all there: the stream must end here
+        uint8_t extra;
+        zs.next_out = &extra;
+        zs.avail_out = 1;
+        r = inflate(&zs, Z_FINISH);
+        if (zs.avail_out == 0) r = Z_DATA_ERROR;  // more than the declared size
+      }
       inflateEnd(&zs);
-      if (r != Z_STREAM_END || produced != usize) return corrupt("zip entry does not inflate to its size: " + name);
+      if (r != Z_STREAM_END || out.size() != usize) return corrupt("zip entry does not inflate to its size: " + name);
     } else {
       return unsupported("zip entry uses compression method " + std::to_string(method) + ": " + name);
     }

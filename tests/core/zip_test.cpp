@@ -82,6 +82,14 @@ TEST(Zip, BombsAndLiesAreRefusedBeforeInflating) {
   auto r = core::import_memory(test::make_zip(bomb), core::FileFormat::kZip, o);
   ASSERT_FALSE(r.is_ok());
   EXPECT_EQ(r.status().code(), StatusCode::kTooLarge) << r.status().to_string();
+  // the same bomb with zeros after its deflate stream, so that the declared sizes look like 160:1
+  // (64 MB from 420 KB): the ratio is measured against what the stream uses, and it stops early
+  const std::vector<uint8_t> plain = test::make_zip(bomb);
+  const uint32_t padding = (64u << 20) / 160 - uint32_t(plain.size());
+  r = core::import_memory(test::make_zip(bomb, true, 0, padding), core::FileFormat::kZip, upload_options());
+  ASSERT_FALSE(r.is_ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kTooLarge) << r.status().to_string();
+  EXPECT_NE(r.status().message().find("ratio"), std::string::npos) << r.status().to_string();
   // a header that claims 3 GB for a few bytes
   Entries liar = {{"m.obj", {'v', ' ', '0'}}};
   r = core::import_memory(test::make_zip(liar, true, 3000000000u), core::FileFormat::kZip, upload_options());

@@ -4,6 +4,7 @@
 // error status; auth; path traversal; restart after a crash.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -21,6 +22,7 @@
 #include "core/io/image_info.h"
 #include "core/refine.h"
 #include "proto/proto.h"
+#include "server/routes.h"
 #include "server/store.h"
 #include "tests/server/server_fixture.h"
 #include "tests/support/mesh_factory.h"
@@ -446,7 +448,7 @@ TEST(Http, ChunkedAndUnauthorizedUploadsAreRefusedBeforeTheirBody) {
   test::TempDir dir;
   auto o = options_for(dir);
   o.token = "s3cret-token";
-  o.max_upload = 1 << 20;
+  o.max_upload = 2 << 20;
   RunningServer srv(o);
   auto c = srv.client();
   const httplib::Headers auth = {{"Authorization", "Bearer s3cret-token"}};
@@ -471,10 +473,14 @@ TEST(Http, ChunkedAndUnauthorizedUploadsAreRefusedBeforeTheirBody) {
   auto over = post_model(c, bytes_of(big), "", auth);
   ASSERT_TRUE(over);
   EXPECT_EQ(over->status, 413);
-  auto anonymous = post_model(c, bytes_of(std::string(900 << 10, 'v')));
+  auto anonymous = post_model(c, bytes_of(std::string(900 << 10, 'v')));  // small: read, then answered
   ASSERT_TRUE(anonymous);
   EXPECT_EQ(anonymous->status, 401);
   EXPECT_EQ(error_code(anonymous), "unauthorized");
+  auto large = post_model(c, bytes_of(std::string(1536 << 10, 'v')));  // refused before its body
+  if (large) {
+    EXPECT_EQ(large->status, 401);
+  }
   EXPECT_EQ(json::parse(c.Get("/v1/models")->body)["total"], 0);
   // an upload with its length and the token still works
   EXPECT_FALSE(upload_and_build(c, *core::export_glb(test::make_grid(8)), auth).empty());
@@ -686,6 +692,50 @@ TEST(Http, ConcurrentUploadsOfTheSameModelAllSucceed) {
   }
   auto c = srv.client();
   EXPECT_EQ(test::wait_built(c, ids[0]), 200);
+}
+
+// Heavy requests (an upload's check, a level's first GLB) take at most ServiceOptions::
+// heavy_requests places at once: a place is held until left, and a request that finds none in
+// time gets 503 + Retry-After instead of a thread and memory.
+TEST(Http, HeavyRequestsWaitForAPlaceOrGet503) {
+  server::Gate g;
+  g.set_limit(1);
+  ASSERT_TRUE(g.enter(0));
+  EXPECT_FALSE(g.enter(0.05));  // full: times out
+  std::thread later([&] { std::this_thread::sleep_for(std::chrono::milliseconds(50)); g.leave(); });
+  EXPECT_TRUE(g.enter(5));  // the place comes free while it waits
+  later.join();
+  EXPECT_EQ(g.used(), 1u);
+  g.leave();
+
+  test::TempDir dir;
+  auto o = options_for(dir);
+  o.heavy_requests = 1;
+  o.heavy_wait_seconds = 0;
+  RunningServer srv(o);
+  auto c = srv.client();
+  std::string id = upload_and_build(c, *core::export_glb(test::make_grid(160)));
+  ASSERT_FALSE(id.empty());
+  std::vector<int> status(6, 0);
+  std::vector<std::string> retry(status.size());
+  std::vector<std::thread> threads;
+  for (size_t i = 0; i < status.size(); ++i)
+    threads.emplace_back([&, i] {
+      auto ci = srv.client();
+      auto r = ci.Get(("/v1/models/" + id + "/lod.glb?faces=" + std::to_string(20000 + 1000 * i)).c_str());
+      status[i] = r ? r->status : -1;
+      if (r) retry[i] = r->get_header_value("Retry-After");
+    });
+  auto health = c.Get("/healthz");  // answers while they run
+  for (auto& t : threads) t.join();
+  ASSERT_TRUE(health);
+  EXPECT_EQ(health->status, 200);
+  size_t served = 0;
+  for (size_t i = 0; i < status.size(); ++i) {
+    EXPECT_TRUE(status[i] == 200 || (status[i] == 503 && retry[i] == "5")) << i << ": " << status[i];
+    served += status[i] == 200;
+  }
+  EXPECT_GE(served, 1u);
 }
 
 TEST(Http, FullQueueAnswers503WithRetryAfter) {

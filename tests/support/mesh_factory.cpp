@@ -216,7 +216,7 @@ core::Asset make_fan_disk(int n) {
 }
 
 std::vector<uint8_t> make_zip(const std::vector<std::pair<std::string, std::vector<uint8_t>>>& entries, bool use_deflate,
-                              uint32_t claimed_size) {
+                              uint32_t claimed_size, uint32_t padding) {
   std::vector<uint8_t> out, cd;
   auto put16 = [](std::vector<uint8_t>& v, uint32_t x) {
     v.push_back(uint8_t(x));
@@ -239,6 +239,7 @@ std::vector<uint8_t> make_zip(const std::vector<std::pair<std::string, std::vect
       deflate(&zs, Z_FINISH);
       comp.resize(zs.total_out);
       deflateEnd(&zs);
+      comp.resize(comp.size() + padding, 0);  // after the stream, inside the declared size
     }
     const uint32_t crc = uint32_t(crc32(0, data.data(), uInt(data.size())));
     const uint32_t usize = claimed_size ? claimed_size : uint32_t(data.size());

@@ -46,5 +46,5 @@ core::Asset make_fan_disk(int n);
 // zip upload tests. `claimed_size`, when non-zero, overrides the uncompressed size written in
 // the headers (a lying archive).
 std::vector<uint8_t> make_zip(const std::vector<std::pair<std::string, std::vector<uint8_t>>>& entries, bool deflate = true,
-                              uint32_t claimed_size = 0);
+                              uint32_t claimed_size = 0, uint32_t padding = 0);
 }  // namespace veneer::test
