@@ -48,8 +48,10 @@ Result<LodRequest> parse_lod_request(const std::multimap<std::string, std::strin
     } else if (k == "ratio") {
       ++given;
       char* end = nullptr;
-      double d = std::strtod(v.c_str(), &end);
-      if (v.empty() || !end || *end != '\0' || !(d >= 0 && d <= 1)) return invalid_input("ratio must be in [0, 1]");
+      // a decimal number only (strtod would also take " 0.5", hex floats and "inf")
+      const bool decimal = !v.empty() && v.size() <= 32 && v.find_first_not_of("0123456789.eE+-") == std::string::npos;
+      double d = decimal ? std::strtod(v.c_str(), &end) : -1;
+      if (!decimal || !end || *end != '\0' || !(d >= 0 && d <= 1)) return invalid_input("ratio must be a decimal number in [0, 1]");
       r.faces = size_t(std::llround(d * double(info_size(info, "faces"))));
     } else if (k == "level") {
       ++given;

@@ -18,7 +18,8 @@
 //
 // Errors are JSON {"code", "message"}; codes are core::status_code_name() for Status errors
 // (mapped to HTTP statuses by http_status() below, the one table) plus bad_request (400),
-// unauthorized (401), conflict (409), length_required (411: a chunked upload), queue_full (503)
+// unauthorized (401), conflict (409), length_required (411: a chunked upload),
+// range_not_satisfiable (416), queue_full (503)
 // and method/route not_found (404).
 #include <sys/stat.h>
 
@@ -161,10 +162,52 @@ bool etag_matches(const Request& req, const std::string& etag) {
 constexpr const char* kImmutable = "public, max-age=31536000, immutable";
 constexpr size_t kEarlyRefusalBytes = size_t(1) << 20;  // uploads without the token beyond this: 401 before the body
 
-// Sends bytes with a strong ETag; 304 when the client has them. httplib applies Range headers
-// to set_content bodies (206 with Content-Range) when the status is left unset.
+// A Range header of one byte range (RFC 9110 14.1.2: "bytes=a-b", "bytes=a-", "bytes=-n") over
+// `size` bytes: kWhole for no header, several ranges or one we do not read (the whole body, as
+// the RFC allows), kUnsatisfiable for a range past the end, else kPart with [first, last].
+enum class RangeAnswer { kWhole, kPart, kUnsatisfiable };
+RangeAnswer byte_range(const std::string& header, uint64_t size, uint64_t* first, uint64_t* last) {
+  if (header.rfind("bytes=", 0) != 0 || header.find(',') != std::string::npos) return RangeAnswer::kWhole;
+  const std::string spec = header.substr(6);
+  const size_t dash = spec.find('-');
+  if (dash == std::string::npos) return RangeAnswer::kWhole;
+  const std::string a = spec.substr(0, dash), b = spec.substr(dash + 1);
+  auto number = [](const std::string& t, uint64_t* v) {
+    if (t.empty() || t.size() > 18 || t.find_first_not_of("0123456789") != std::string::npos) return false;
+    *v = std::stoull(t);
+    return true;
+  };
+  uint64_t x = 0, y = 0;
+  if (a.empty()) {  // the last y bytes
+    if (!number(b, &y)) return RangeAnswer::kWhole;
+    if (y == 0 || size == 0) return RangeAnswer::kUnsatisfiable;
+    *first = y >= size ? 0 : size - y;
+    *last = size - 1;
+    return RangeAnswer::kPart;
+  }
+  if (!number(a, &x) || (!b.empty() && !number(b, &y))) return RangeAnswer::kWhole;
+  if (!b.empty() && y < x) return RangeAnswer::kWhole;  // invalid: ignored
+  if (x >= size) return RangeAnswer::kUnsatisfiable;
+  *first = x;
+  *last = b.empty() ? size - 1 : std::min(y, size - 1);
+  return RangeAnswer::kPart;
+}
+
+// Sends bytes with a strong ETag; 304 when the client has them; one byte range as 206 with its
+// Content-Range (clamped to the end), a range past the end as 416.
 void send_bytes(const Request& req, Response& res, const std::string& etag, std::vector<uint8_t>&& bytes,
                 const std::string& type, const char* cache_control) {
+  // httplib would apply the ranges again to what is sent here, and it got the edges wrong (a
+  // Content-Range past the end, a 416 with the immutable cache header): the ranges are ours
+  const_cast<Request&>(req).ranges.clear();
+  uint64_t first = 0, last = 0;
+  const RangeAnswer range = req.has_header("Range") ? byte_range(req.get_header_value("Range"), bytes.size(), &first, &last)
+                                                    : RangeAnswer::kWhole;
+  if (range == RangeAnswer::kUnsatisfiable && !etag_matches(req, etag)) {
+    res.set_header("Content-Range", "bytes */" + std::to_string(bytes.size()));
+    fail(res, 416, "range_not_satisfiable", "the range starts past the end of the " + std::to_string(bytes.size()) + " bytes");
+    return;
+  }
   res.set_header("ETag", etag);
   res.set_header("Cache-Control", cache_control);
   res.set_header("Accept-Ranges", "bytes");
@@ -172,6 +215,13 @@ void send_bytes(const Request& req, Response& res, const std::string& etag, std:
     res.status = 304;
     return;
   }
+  if (range == RangeAnswer::kPart) {
+    res.status = 206;
+    res.set_header("Content-Range", "bytes " + std::to_string(first) + "-" + std::to_string(last) + "/" + std::to_string(bytes.size()));
+    res.set_content(reinterpret_cast<const char*>(bytes.data()) + first, size_t(last - first + 1), type);
+    return;
+  }
+  res.status = 200;
   res.set_content(reinterpret_cast<const char*>(bytes.data()), bytes.size(), type);
 }
 

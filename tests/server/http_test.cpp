@@ -265,6 +265,10 @@ void check_model(httplib::Client& c, const std::string& id, const core::Asset& o
     EXPECT_LT(small->body.size(), fullglb->body.size() / 2);
   }
   EXPECT_EQ(c.Get(("/v1/models/" + id + "/lod.glb?level=full&textures=tiny").c_str())->status, 400);
+  // a ratio is a plain decimal number in [0, 1]
+  for (const char* bad : {"0x1p-1", "%200.5", "inf", "nan", "1.5", "-0.1", "0.5abc"})
+    EXPECT_EQ(c.Get(("/v1/models/" + id + "/lod.glb?ratio=" + bad).c_str())->status, 400) << bad;
+  EXPECT_EQ(c.Get(("/v1/models/" + id + "/lod.glb?ratio=5e-1").c_str())->status, 200);
 }
 
 TEST(Http, UploadBuildStreamAndRebuildEqualsLodGlb) {
@@ -421,6 +425,35 @@ TEST(Http, EtagsRangesAndCacheHeaders) {
   auto suffix = c.Get(url.c_str(), {{"Range", "bytes=-4"}});
   ASSERT_TRUE(suffix && suffix->status == 206);
   EXPECT_EQ(suffix->body, r->body.substr(r->body.size() - 4));
+  const std::string size = std::to_string(r->body.size());
+  // a range past the end is cut to the end (and says so)
+  auto beyond = c.Get(url.c_str(), {{"Range", "bytes=5-99999999"}});
+  ASSERT_TRUE(beyond && beyond->status == 206);
+  EXPECT_EQ(beyond->body, r->body.substr(5));
+  EXPECT_EQ(beyond->get_header_value("Content-Range"), "bytes 5-" + std::to_string(r->body.size() - 1) + "/" + size);
+  auto open_end = c.Get(url.c_str(), {{"Range", "bytes=7-"}});
+  ASSERT_TRUE(open_end && open_end->status == 206);
+  EXPECT_EQ(open_end->body, r->body.substr(7));
+  auto longer = c.Get(url.c_str(), {{"Range", "bytes=-99999999"}});  // a suffix longer than the file: all of it
+  ASSERT_TRUE(longer && longer->status == 206);
+  EXPECT_EQ(longer->body, r->body);
+  // nothing to send: 416 with the size, a JSON error, not cached
+  for (const char* bad : {"bytes=-0", "bytes=99999999-"}) {
+    auto none = c.Get(url.c_str(), {{"Range", bad}});
+    ASSERT_TRUE(none) << bad;
+    EXPECT_EQ(none->status, 416) << bad;
+    EXPECT_EQ(none->get_header_value("Content-Range"), "bytes */" + size) << bad;
+    EXPECT_EQ(none->get_header_value("Cache-Control"), "no-store") << bad;
+    EXPECT_EQ(error_code(none), "range_not_satisfiable") << bad;
+  }
+  // several ranges: the whole body (a header httplib cannot parse, "items=0-3" or "bytes=5-2",
+  // it answers 416 itself before any route)
+  for (const char* whole : {"bytes=0-1,4-5", "bytes=0-1, 3-"}) {
+    auto all = c.Get(url.c_str(), {{"Range", whole}});
+    ASSERT_TRUE(all) << whole;
+    EXPECT_EQ(all->status, 200) << whole;
+    EXPECT_TRUE(all->body == r->body) << whole;
+  }
   // status documents are not cached; health, metrics, openapi answer
   auto health = c.Get("/healthz");
   ASSERT_TRUE(health && health->status == 200);
