@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <functional>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <set>
@@ -54,6 +55,25 @@ bool index_below(const json& j, size_t n) { return j.is_number_unsigned() && j.g
 // array is refused (passed through, it made every served GLB invalid glTF). Texture infos are
 // the objects a material holds under a key ending in "Texture", at any depth (its extensions'
 // too); an image source may also sit in a texture's extensions (EXT_texture_webp, KHR_texture_basisu).
+// tinygltf keeps a sparse accessor's count and byte offsets as int: larger values (2^40, 2^63)
+// came out as 0 and were read silently as "no sparse values". They are refused instead.
+Status check_sparse_fields(const json& doc) {
+  if (!doc.contains("accessors") || !doc["accessors"].is_array()) return Status::ok();
+  auto fits = [](const json& o, const char* key) {
+    return !o.contains(key) || (o[key].is_number_unsigned() && o[key].get<uint64_t>() <= uint64_t(INT32_MAX));
+  };
+  for (size_t a = 0; a < doc["accessors"].size(); ++a) {
+    const json& acc = doc["accessors"][a];
+    if (!acc.is_object() || !acc.contains("sparse") || !acc["sparse"].is_object()) continue;
+    const json& sp = acc["sparse"];
+    bool ok = fits(sp, "count") && (!sp.contains("count") || sp["count"].get<uint64_t>() >= 1);
+    for (const char* part : {"indices", "values"})
+      if (sp.contains(part)) ok = ok && sp[part].is_object() && fits(sp[part], "byteOffset");
+    if (!ok) return corrupt("accessor " + std::to_string(a) + ": sparse count or byte offset out of range");
+  }
+  return Status::ok();
+}
+
 Status check_texture_references(const json& doc) {
   const size_t textures = array_size(doc, "textures"), images = array_size(doc, "images"), samplers = array_size(doc, "samplers");
   if (doc.contains("textures") && doc["textures"].is_array()) {
@@ -538,6 +558,7 @@ Result<Asset> import_gltf(const std::vector<uint8_t>& bytes, bool binary, const 
   std::string version = doc["asset"]["version"].get<std::string>();
   if (version.rfind("2.", 0) != 0)
     return {Status(StatusCode::kUnsupportedVersion, "glTF version " + version + " (only 2.x is read)")};
+  VENEER_RETURN_IF_ERROR(check_sparse_fields(doc));
   if (doc.contains("extensionsRequired") && doc["extensionsRequired"].is_array()) {
     for (const auto& e : doc["extensionsRequired"]) {
       if (!e.is_string()) continue;

@@ -284,6 +284,23 @@ TEST(BadInput, TextureReferencesPastTheirArraysAreCorrupt) {
   EXPECT_TRUE(import_bytes(g.bytes()).is_ok());
 }
 
+// tinygltf keeps these as int: 2^40 and 2^63 came out as 0 and the sparse values were
+// silently not applied
+TEST(BadInput, SparseCountsAndOffsetsBeyondTheirRangeAreCorrupt) {
+  Gltf g = Gltf::cube();
+  const int pos = g.attribute("POSITION");
+  const json sparse = {{"count", 1}, {"indices", {{"bufferView", 0}, {"componentType", 5125}}}, {"values", {{"bufferView", 0}}}};
+  for (const auto& [path, value] : std::vector<std::pair<std::string, json>>{
+           {"/count", json(1099511627776ULL)}, {"/indices/byteOffset", json(9223372036854775808ULL)},
+           {"/values/byteOffset", json(4294967296ULL)}, {"/count", json(0)}, {"/count", json(-3)}}) {
+    SCOPED_TRACE(path + " = " + value.dump());
+    Gltf b = g;
+    b.doc["accessors"][pos]["sparse"] = sparse;
+    b.doc["accessors"][pos]["sparse"][json::json_pointer(path)] = value;
+    expect_error(import_bytes(b.bytes()), StatusCode::kCorrupt, "sparse");
+  }
+}
+
 TEST(BadInput, ObjMtllibIsRefusedForUploads) {
   std::string s = "mtllib ../../secret.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
   expect_error(import_bytes({s.begin(), s.end()}, false), StatusCode::kForbidden);
