@@ -18,7 +18,8 @@
 //
 // Errors are JSON {"code", "message"}; codes are core::status_code_name() for Status errors
 // (mapped to HTTP statuses by http_status() below, the one table) plus bad_request (400),
-// unauthorized (401), conflict (409), length_required (411: a chunked upload),
+// unauthorized (401), method_not_allowed (405: PUT, PATCH), conflict (409), length_required (411: an
+// upload without a Content-Length),
 // range_not_satisfiable (416), queue_full (503)
 // and method/route not_found (404).
 #include <sys/stat.h>
@@ -879,6 +880,18 @@ void install_routes(Service::Impl& ctx) {
     if (!te.empty() && te != "identity") {
       t_request.route = "upload_refused";
       fail(res, 411, "length_required", "send the upload with a Content-Length (chunked request bodies are not accepted)");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    // no route takes PUT or PATCH, and a body without a length would hold the thread until the
+    // read timeout (5 s) before httplib answered
+    if (req.method != "POST") {
+      t_request.route = "upload_refused";
+      fail(res, 405, "method_not_allowed", req.method + " is not used by this API (POST uploads, GET reads, DELETE removes)");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    if (!req.has_header("Content-Length")) {
+      t_request.route = "upload_refused";
+      fail(res, 411, "length_required", "send the upload with a Content-Length");
       return httplib::Server::HandlerResponse::Handled;
     }
     // a large upload without the token is refused before its body is read (the client may then

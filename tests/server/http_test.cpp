@@ -503,6 +503,18 @@ TEST(Http, ChunkedAndUnauthorizedUploadsAreRefusedBeforeTheirBody) {
       EXPECT_EQ(error_code(r), "length_required");
     }
   }
+  // PUT and PATCH have no route: answered at once, not after the read timeout
+  const auto t0 = std::chrono::steady_clock::now();
+  for (const char* method : {"PUT", "PATCH"}) {
+    httplib::Request rq;
+    rq.method = method;
+    rq.path = "/v1/models";
+    auto r = c.send(rq);
+    ASSERT_TRUE(r) << method;
+    EXPECT_EQ(r->status, 405) << method;
+    EXPECT_EQ(error_code(r), "method_not_allowed") << method;
+  }
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 4.0);
   auto over = post_model(c, bytes_of(big), "", auth);
   ASSERT_TRUE(over);
   EXPECT_EQ(over->status, 413);
