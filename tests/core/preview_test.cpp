@@ -65,6 +65,12 @@ Decoded decode(const std::vector<uint8_t>& bytes) {
   if (p) d.px.assign(p, p + size_t(d.w) * size_t(d.h) * size_t(d.comp)), stbi_image_free(p);
   return d;
 }
+// `p` is a preview in `mime` with `comp` channels.
+void expect_format(const Result<core::Preview>& p, const char* mime, int comp) {
+  ASSERT_TRUE(p.is_ok()) << p.status().to_string();
+  EXPECT_EQ(p->image.mime_type, mime);
+  EXPECT_EQ(decode(p->image.bytes).comp, comp);
+}
 double mean(const Decoded& d, int channel) {
   double s = 0;
   for (size_t i = size_t(channel); i < d.px.size(); i += size_t(d.comp)) s += d.px[i];
@@ -114,23 +120,17 @@ TEST(Preview, TransparencyKeepsAPngWithItsAlpha) {
   EXPECT_EQ(d.px[size_t(100 * 256 + 10) * 4 + 3], 0);
   EXPECT_EQ(d.px[size_t(100 * 256 + 250) * 4 + 3], 255);
   // an alpha channel that is opaque everywhere is dropped: a JPEG
-  auto o = core::make_preview(png(600, 600, 4, pixels(600, 600, 4, opaque)));
-  ASSERT_TRUE(o.is_ok());
-  EXPECT_EQ(o->image.mime_type, "image/jpeg");
-  EXPECT_EQ(decode(o->image.bytes).comp, 3);
+  expect_format(core::make_preview(png(600, 600, 4, pixels(600, 600, 4, opaque))), "image/jpeg", 3);
 }
 
 TEST(Preview, GreyStaysGrey) {
   auto p = core::make_preview(png(512, 1024, 1, pixels(512, 1024, 1, opaque)));
+  expect_format(p, "image/jpeg", 1);
   ASSERT_TRUE(p.is_ok());
-  EXPECT_EQ(p->image.mime_type, "image/jpeg");
   EXPECT_EQ(p->width, 128);
   EXPECT_EQ(p->height, 256);
-  EXPECT_EQ(decode(p->image.bytes).comp, 1);
-  auto ga = core::make_preview(png(512, 512, 2, pixels(512, 512, 2, [](int, int y) { return uint8_t(y < 256 ? 128 : 255); })));
-  ASSERT_TRUE(ga.is_ok());
-  EXPECT_EQ(ga->image.mime_type, "image/png");
-  EXPECT_EQ(decode(ga->image.bytes).comp, 2);
+  expect_format(core::make_preview(png(512, 512, 2, pixels(512, 512, 2, [](int, int y) { return uint8_t(y < 256 ? 128 : 255); }))),
+                "image/png", 2);
 }
 
 TEST(Preview, SmallImagesAndOtherFormatsHaveNone) {

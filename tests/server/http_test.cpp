@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <map>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <thread>
 
@@ -703,6 +704,29 @@ TEST(Http, CorsForConfiguredOriginsOnly) {
   EXPECT_EQ(err->get_header_value("Access-Control-Allow-Origin"), "https://shop.example");
 }
 
+// Runs `n` requests at once, each from a client of its own: each one's status (-1: no answer),
+// body and the value of `header`.
+struct Answer {
+  int status = -1;
+  std::string body, header;
+};
+std::vector<Answer> at_once(RunningServer& srv, size_t n, const std::function<httplib::Result(httplib::Client&, size_t)>& request,
+                            const char* header = "") {
+  std::vector<Answer> out(n);
+  std::vector<std::thread> threads;
+  for (size_t i = 0; i < n; ++i)
+    threads.emplace_back([&, i] {
+      auto c = srv.client();
+      auto r = request(c, i);
+      if (!r) return;
+      out[i].status = r->status;
+      out[i].body = r->body;
+      if (*header) out[i].header = r->get_header_value(header);
+    });
+  for (auto& t : threads) t.join();
+  return out;
+}
+
 // The same new model uploaded by many clients at once: every one gets 202 or 200 and one id.
 // A build that started while another request was still writing its copy of the source removed
 // that request's temporary file, and the request failed with a 500 (io_error).
@@ -720,23 +744,17 @@ TEST(Http, ConcurrentUploadsOfTheSameModelAllSucceed) {
              std::to_string(d) + " " + std::to_string(c) + "\n";
     }
   const std::vector<uint8_t> body = bytes_of(obj);
-  std::vector<int> status(12, 0);
-  std::vector<std::string> ids(status.size());
-  std::vector<std::thread> threads;
-  for (size_t i = 0; i < status.size(); ++i)
-    threads.emplace_back([&, i] {
-      auto c = srv.client();
-      auto r = post_model(c, body, "?name=grid.obj");
-      status[i] = r ? r->status : -1;
-      if (r) ids[i] = test::json_of(r).value("id", "");
-    });
-  for (auto& t : threads) t.join();
-  for (size_t i = 0; i < status.size(); ++i) {
-    EXPECT_TRUE(status[i] == 202 || status[i] == 200) << "request " << i << ": " << status[i];
-    EXPECT_EQ(ids[i], ids[0]);
+  const std::vector<Answer> answers = at_once(srv, 12, [&](httplib::Client& c, size_t) { return post_model(c, body, "?name=grid.obj"); });
+  std::string id;
+  for (size_t i = 0; i < answers.size(); ++i) {
+    EXPECT_TRUE(answers[i].status == 202 || answers[i].status == 200) << "request " << i << ": " << answers[i].status;
+    json j = json::parse(answers[i].body, nullptr, false);
+    const std::string got = j.is_object() ? j.value("id", "") : "";
+    if (i == 0) id = got;
+    EXPECT_EQ(got, id);
   }
   auto c = srv.client();
-  EXPECT_EQ(test::wait_built(c, ids[0]), 200);
+  EXPECT_EQ(test::wait_built(c, id), 200);
 }
 
 // Heavy requests (an upload's check, a level's first GLB) take at most ServiceOptions::
@@ -761,24 +779,21 @@ TEST(Http, HeavyRequestsWaitForAPlaceOrGet503) {
   auto c = srv.client();
   std::string id = upload_and_build(c, *core::export_glb(test::make_grid(160)));
   ASSERT_FALSE(id.empty());
-  std::vector<int> status(6, 0);
-  std::vector<std::string> retry(status.size());
-  std::vector<std::thread> threads;
-  for (size_t i = 0; i < status.size(); ++i)
-    threads.emplace_back([&, i] {
-      auto ci = srv.client();
-      auto r = ci.Get(("/v1/models/" + id + "/lod.glb?faces=" + std::to_string(20000 + 1000 * i)).c_str());
-      status[i] = r ? r->status : -1;
-      if (r) retry[i] = r->get_header_value("Retry-After");
-    });
-  auto health = c.Get("/healthz");  // answers while they run
-  for (auto& t : threads) t.join();
-  ASSERT_TRUE(health);
-  EXPECT_EQ(health->status, 200);
+  int health = 0;
+  std::thread probe([&] {  // answers while they run
+    auto ch = srv.client();
+    auto h = ch.Get("/healthz");
+    health = h ? h->status : -1;
+  });
+  const std::vector<Answer> answers = at_once(srv, 6, [&](httplib::Client& ci, size_t i) {
+    return ci.Get(("/v1/models/" + id + "/lod.glb?faces=" + std::to_string(20000 + 1000 * i)).c_str());
+  }, "Retry-After");
+  probe.join();
+  EXPECT_EQ(health, 200);
   size_t served = 0;
-  for (size_t i = 0; i < status.size(); ++i) {
-    EXPECT_TRUE(status[i] == 200 || (status[i] == 503 && retry[i] == "5")) << i << ": " << status[i];
-    served += status[i] == 200;
+  for (size_t i = 0; i < answers.size(); ++i) {
+    EXPECT_TRUE(answers[i].status == 200 || (answers[i].status == 503 && answers[i].header == "5")) << i << ": " << answers[i].status;
+    served += answers[i].status == 200;
   }
   EXPECT_GE(served, 1u);
 }
