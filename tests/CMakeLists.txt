@@ -27,7 +27,7 @@ add_executable(core_tests
   core/preview_test.cpp
 )
 target_link_libraries(core_tests PRIVATE veneer_test_support veneer_warnings
-  TinyGLTF::TinyGLTF draco::draco PkgConfig::STB GTest::gtest_main ${CMAKE_DL_LIBS})
+  TinyGLTF::TinyGLTF draco::draco PkgConfig::STB PkgConfig::PNG PkgConfig::TURBOJPEG GTest::gtest_main ${CMAKE_DL_LIBS})
 gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
 add_executable(proto_tests

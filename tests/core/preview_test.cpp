@@ -7,8 +7,10 @@
 #include <cstring>
 #include <string>
 
+#include <png.h>
 #include <stb_image.h>
 #include <stb_image_write.h>
+#include <turbojpeg.h>
 #include <zlib.h>
 
 #include "core/io/image_preview.h"
@@ -131,6 +133,76 @@ TEST(Preview, GreyStaysGrey) {
   EXPECT_EQ(p->height, 256);
   expect_format(core::make_preview(png(512, 512, 2, pixels(512, 512, 2, [](int, int y) { return uint8_t(y < 256 ? 128 : 255); }))),
                 "image/png", 2);
+}
+
+// The PNG and JPEG variants exporters write: 16-bit and palette PNGs (with transparency in
+// tRNS), progressive and grey JPEGs; a CMYK JPEG (print work) has no preview.
+TEST(Preview, PngAndJpegVariantsDecode) {
+  const int w = 400, h = 300;
+  auto write_png = [&](png_uint_32 format, const void* px, const void* colormap, int colormap_entries) {
+    png_image im;
+    std::memset(&im, 0, sizeof im);
+    im.version = PNG_IMAGE_VERSION;
+    im.width = w;
+    im.height = h;
+    im.format = format;
+    im.colormap_entries = png_uint_32(colormap_entries);
+    png_alloc_size_t size = 0;
+    EXPECT_TRUE(png_image_write_to_memory(&im, nullptr, &size, 0, px, 0, colormap));
+    core::Image out;
+    out.mime_type = "image/png";
+    out.bytes.resize(size);
+    EXPECT_TRUE(png_image_write_to_memory(&im, out.bytes.data(), &size, 0, px, 0, colormap));
+    out.bytes.resize(size);
+    return out;
+  };
+  // 16 bits per channel, linear RGB: 8-bit sRGB in the preview
+  std::vector<uint16_t> deep(size_t(w) * h * 3);
+  for (size_t i = 0; i < deep.size(); ++i) deep[i] = uint16_t((i * 37) & 0xffff);
+  expect_format(core::make_preview(write_png(PNG_FORMAT_RGB | PNG_FORMAT_FLAG_LINEAR, deep.data(), nullptr, 0)), "image/jpeg", 3);
+  // a palette of four colours, one of them transparent (tRNS): a PNG with alpha
+  const uint8_t palette[4 * 4] = {255, 0, 0, 255, 0, 255, 0, 255, 0, 0, 255, 255, 0, 0, 0, 0};
+  std::vector<uint8_t> indices(size_t(w) * h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) indices[size_t(y) * w + x] = uint8_t((x / 100) % 4);
+  auto pal = core::make_preview(write_png(PNG_FORMAT_RGBA_COLORMAP, indices.data(), palette, 4));
+  expect_format(pal, "image/png", 4);
+  // an opaque palette: a JPEG
+  const uint8_t opaque_palette[4 * 3] = {255, 0, 0, 0, 255, 0, 0, 0, 255, 9, 9, 9};
+  expect_format(core::make_preview(write_png(PNG_FORMAT_RGB_COLORMAP, indices.data(), opaque_palette, 4)), "image/jpeg", 3);
+  // progressive and grey JPEGs
+  std::vector<uint8_t> rgb = pixels(w, h, 3, opaque), grey = pixels(w, h, 1, opaque);
+  for (const bool progressive : {false, true})
+    for (const bool is_grey : {false, true}) {
+      SCOPED_TRACE(std::string(progressive ? "progressive " : "baseline ") + (is_grey ? "grey" : "colour"));
+      tjhandle tj = tjInitCompress();
+      unsigned char* buf = nullptr;
+      unsigned long size = 0;
+      ASSERT_EQ(tjCompress2(tj, is_grey ? grey.data() : rgb.data(), w, 0, h, is_grey ? TJPF_GRAY : TJPF_RGB, &buf, &size,
+                            is_grey ? TJSAMP_GRAY : TJSAMP_444, 90, progressive ? TJFLAG_PROGRESSIVE : 0),
+                0);
+      core::Image jpg;
+      jpg.mime_type = "image/jpeg";
+      jpg.bytes.assign(buf, buf + size);
+      tjFree(buf);
+      tjDestroy(tj);
+      auto p = core::make_preview(jpg);
+      expect_format(p, "image/jpeg", is_grey ? 1 : 3);
+      ASSERT_TRUE(p.is_ok());
+      EXPECT_EQ(p->width, 256);
+      EXPECT_EQ(p->height, 192);
+    }
+  std::vector<uint8_t> cmyk = pixels(w, h, 4, opaque);
+  tjhandle tj = tjInitCompress();
+  unsigned char* buf = nullptr;
+  unsigned long size = 0;
+  ASSERT_EQ(tjCompress2(tj, cmyk.data(), w, 0, h, TJPF_CMYK, &buf, &size, TJSAMP_444, 90, 0), 0);
+  core::Image jpg;
+  jpg.mime_type = "image/jpeg";
+  jpg.bytes.assign(buf, buf + size);
+  tjFree(buf);
+  tjDestroy(tj);
+  EXPECT_EQ(core::make_preview(jpg).status().code(), StatusCode::kUnsupportedFormat);
 }
 
 TEST(Preview, SmallImagesAndOtherFormatsHaveNone) {
