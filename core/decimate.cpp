@@ -1559,7 +1559,7 @@ void undo_collapse(Mesh& m, const DecimateResult& r, const Collapse& c) {
   const size_t stride = 2 * m.uv.size() + (m.has_normals() ? 3 : 0) + (m.has_colors() ? 4 : 0);
   m.positions[c.kept] = c.kept_before;
   for (uint32_t j = c.moves_end; j-- > c.moves_begin;) m.wedge_position[r.wedge_moves[j].wedge] = r.wedge_moves[j].old_position;
-  for (uint32_t j = c.wedges_end; j-- > c.wedges_begin;) {
+  for (uint32_t j = c.wedges_end; stride && j-- > c.wedges_begin;) {  // no attributes: no rows to restore
     const WedgeChange& wc = r.wedge_changes[j];
     const float* a = &r.old_attributes[size_t(wc.old_slot) * stride];
     size_t k = 0;

@@ -150,7 +150,7 @@ size_t refine_run(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
       link(m, WM[i], tp);
       set_xyz(m, WM[i], s.new_position);
     }
-    for (uint32_t i = ru; i < s.updates_end; ++i, u += as) {
+    for (uint32_t i = ru; as && i < s.updates_end; ++i, u += as) {  // a mesh without attributes has nothing to update
       float* v = V + size_t(WU[i].wedge) * stride + 3;
       if (kUndo) std::memcpy(undo_a + u, v, row_bytes);
       std::memcpy(v, attr + size_t(WU[i].attributes) * as, row_bytes);
@@ -343,7 +343,7 @@ void coarsen(RenderMesh& m, const ProgressiveMesh& pm, size_t count) {
     m.indices.resize(tris * 3);
     m.triangle_material.resize(tris);
     m.triangle_part.resize(tris);
-    for (uint32_t i = s.updates_end; i-- > s.updates_begin;) {
+    for (uint32_t i = s.updates_end; as && i-- > s.updates_begin;) {
       float* v = &m.vertices[size_t(pm.wedge_updates[i].wedge) * m.stride + 3];
       std::memcpy(v, &m.undo_attributes[u.updates_begin + size_t(i - s.updates_begin) * as], as * sizeof(float));
     }

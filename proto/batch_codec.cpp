@@ -468,8 +468,8 @@ struct Coder {
   // the browser client computes the same row. Writes chart_row and returns it, or null when no
   // triangle of C has w at s with a non-degenerate shape (or before version 3).
   const int32_t* chart_predict(const Topology& t, uint32_t s, uint32_t w, const std::array<int32_t, 3>& to) {
-    if (major < 3) return nullptr;
     const size_t stride = t.attribute_stride;
+    if (major < 3 || stride == 0) return nullptr;
     const auto& ps = t.position[s];
     bool found = false;
     double best_pen = 0, al = 0, be = 0;
@@ -714,7 +714,7 @@ struct Coder {
       encode_ref(e, m.update_ref, cx, w, W);
       sink(&FieldBits::attributes);
       const int32_t* ref = chart_predict(t, sd.s, w, sd.qs);  // version 3: carried to s's new place
-      encode_row(e, &sd.update_attr[u * stride], ref ? ref : &t.wedge_attributes[size_t(w) * stride], stride);
+      if (stride) encode_row(e, &sd.update_attr[u * stride], ref ? ref : &t.wedge_attributes[size_t(w) * stride], stride);
     }
     sink(&FieldBits::connectivity);
     // moved corners: one bit per corner of C, then the others by id
@@ -845,6 +845,7 @@ struct Coder {
       const size_t at = sd.update_attr.size();
       sd.update_attr.resize(at + stride);
       const int32_t* ref = chart_predict(t, sd.s, w, sd.qs);  // version 3: carried to s's new place
+      if (!stride) continue;  // a mesh without attributes: an update carries no row
       if (const char* err = decode_row(d, ref ? ref : &t.wedge_attributes[size_t(w) * stride], stride, &sd.update_attr[at]); *err)
         return err;
     }

@@ -163,6 +163,38 @@ TEST(Proto, ASplitAtAVertexOfHighValenceDecodesExactly) {
   EXPECT_EQ(client.indices.size() / 3, test::make_fan_disk(100).mesh.triangle_count());
 }
 
+// A mesh with positions only (an OBJ with just v and f): its collapses still record wedge
+// changes, with rows of no attributes, and every path that reads such a row (the decimator's
+// undo, refine and coarsen, the encoder and the decoder) must not index an empty table; the
+// sanitizer run of this test says so. The record rebuilds the grid exactly.
+TEST(Proto, AMeshWithoutAttributesRoundTrips) {
+  core::Asset a = test::make_grid(16);
+  a.mesh.uv.clear();
+  a.mesh.normal.clear();
+  a.mesh.color.clear();
+  a.materials = nlohmann::json::array();
+  std::fill(a.mesh.triangle_material.begin(), a.mesh.triangle_material.end(), core::kNoMaterial);
+  core::weld(a.mesh, 0);
+  core::ProgressiveMesh pm = build(a);
+  EXPECT_EQ(pm.attribute_stride, 0u);
+  ASSERT_GT(pm.splits.size(), 100u);
+  EXPECT_GT(pm.wedge_updates.size(), 0u);  // else this test tests less than it says
+  auto enc = proto::encode(pm, {});
+  ASSERT_TRUE(enc.is_ok()) << enc.status().to_string();
+  auto st = proto::decode_base(enc->base.data(), enc->base.size());
+  ASSERT_TRUE(st.is_ok()) << st.status().to_string();
+  for (const auto& b : enc->batches) ASSERT_TRUE(proto::decode_batch(b.data(), b.size(), *st).is_ok());
+  core::RenderMesh reference = core::render_base(enc->quantized), client = core::render_base(st->pm);
+  ASSERT_TRUE(core::refine(reference, enc->quantized, enc->quantized.splits.size()).is_ok());
+  ASSERT_TRUE(core::refine(client, st->pm, st->pm.splits.size()).is_ok());
+  EXPECT_TRUE(same_buffers(reference, client));
+  EXPECT_EQ(client.indices.size() / 3, a.mesh.triangle_count());
+  core::coarsen(client, st->pm, st->pm.splits.size());  // all the way back, and up again
+  EXPECT_EQ(client.indices.size() / 3, st->pm.faces_at(0));
+  ASSERT_TRUE(core::refine(client, st->pm, st->pm.splits.size()).is_ok());
+  EXPECT_TRUE(same_buffers(reference, client));
+}
+
 TEST(Proto, QuantizedFullLevelIsWithinHalfAStepOfTheInput) {
   Asset a = test::make_grid(12);
   core::ProgressiveMesh pm = build(a);
