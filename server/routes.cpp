@@ -18,10 +18,9 @@
 //
 // Errors are JSON {"code", "message"}; codes are core::status_code_name() for Status errors
 // (mapped to HTTP statuses by http_status() below, the one table) plus bad_request (400),
-// unauthorized (401), method_not_allowed (405: PUT, PATCH), conflict (409), length_required (411: an
-// upload without a Content-Length),
-// range_not_satisfiable (416), queue_full (503)
-// and method/route not_found (404).
+// unauthorized (401), method_not_allowed (405: PUT, PATCH), conflict (409), length_required
+// (411: an upload without a Content-Length), range_not_satisfiable (416), queue_full (503) and
+// method/route not_found (404).
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -878,19 +877,19 @@ void install_routes(Service::Impl& ctx) {
     // --max-upload 1MB, and 300 MB were held before a 401): bodies must say their length
     const std::string te = req.get_header_value("Transfer-Encoding");
     if (!te.empty() && te != "identity") {
-      t_request.route = "upload_refused";
+      t_request.route = "refused_before_body";
       fail(res, 411, "length_required", "send the upload with a Content-Length (chunked request bodies are not accepted)");
       return httplib::Server::HandlerResponse::Handled;
     }
     // no route takes PUT or PATCH, and a body without a length would hold the thread until the
     // read timeout (5 s) before httplib answered
     if (req.method != "POST") {
-      t_request.route = "upload_refused";
+      t_request.route = "refused_before_body";
       fail(res, 405, "method_not_allowed", req.method + " is not used by this API (POST uploads, GET reads, DELETE removes)");
       return httplib::Server::HandlerResponse::Handled;
     }
     if (!req.has_header("Content-Length")) {
-      t_request.route = "upload_refused";
+      t_request.route = "refused_before_body";
       fail(res, 411, "length_required", "send the upload with a Content-Length");
       return httplib::Server::HandlerResponse::Handled;
     }
@@ -898,7 +897,7 @@ void install_routes(Service::Impl& ctx) {
     // see the connection close before the answer; a small one is read and answered as usual)
     const size_t length = size_t(std::strtoull(req.get_header_value("Content-Length").c_str(), nullptr, 10));
     if (req.method == "POST" && req.path == "/v1/models" && length > kEarlyRefusalBytes && !authorized(ctx, req, res)) {
-      t_request.route = "upload_refused";
+      t_request.route = "refused_before_body";
       return httplib::Server::HandlerResponse::Handled;
     }
     return httplib::Server::HandlerResponse::Unhandled;

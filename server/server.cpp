@@ -1,8 +1,9 @@
-#include <thread>
 #include "server/server.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cstdlib>
+#include <thread>
 
 #include "server/routes.h"
 

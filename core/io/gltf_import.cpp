@@ -4,11 +4,11 @@
 // uses only draco's Decoder (DEPS.md). tinygltf 2.7 refuses Draco primitives whose indices
 // accessor has no bufferView, so the JSON is patched before tinygltf sees it.
 #include <algorithm>
-#include <functional>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <set>
 
 #include <draco/compression/decode.h>
@@ -42,7 +42,6 @@ size_t json_nesting_depth(const std::string& text) {
   return deepest;
 }
 
-
 using nlohmann::json;
 
 size_t array_size(const json& doc, const char* key) {
@@ -51,10 +50,6 @@ size_t array_size(const json& doc, const char* key) {
 
 bool index_below(const json& j, size_t n) { return j.is_number_unsigned() && j.get<uint64_t>() < n; }
 
-// Materials name textures, textures name images and samplers, by index: an index past its
-// array is refused (passed through, it made every served GLB invalid glTF). Texture infos are
-// the objects a material holds under a key ending in "Texture", at any depth (its extensions'
-// too); an image source may also sit in a texture's extensions (EXT_texture_webp, KHR_texture_basisu).
 // tinygltf keeps a sparse accessor's count and byte offsets as int: larger values (2^40, 2^63)
 // came out as 0 and were read silently as "no sparse values". They are refused instead.
 Status check_sparse_fields(const json& doc) {
@@ -74,6 +69,10 @@ Status check_sparse_fields(const json& doc) {
   return Status::ok();
 }
 
+// Materials name textures, textures name images and samplers, by index: an index past its
+// array is refused (passed through, it made every served GLB invalid glTF). Texture infos are
+// the objects a material holds under a key ending in "Texture", at any depth (its extensions'
+// too); an image source may also sit in a texture's extensions (EXT_texture_webp, KHR_texture_basisu).
 Status check_texture_references(const json& doc) {
   const size_t textures = array_size(doc, "textures"), images = array_size(doc, "images"), samplers = array_size(doc, "samplers");
   if (doc.contains("textures") && doc["textures"].is_array()) {
@@ -110,7 +109,6 @@ Status check_texture_references(const json& doc) {
   }
   return Status::ok();
 }
-
 
 // ---------------------------------------------------------------------------------------------
 // small matrix helpers (column-major 4x4, double)

@@ -27,10 +27,10 @@ struct Preview {
 // each side at least one pixel), box-filtered (stb_image_resize, in the image's own encoding).
 // It is a JPEG when every pixel is opaque, else a PNG with the alpha channel; grey stays grey.
 // Decoding is libpng's and libjpeg-turbo's, never stb_image's: the bytes are an upload's.
-// Errors (the caller then serves the full image alone): kUnsupportedFormat for a format
-// other than PNG and JPEG (WebP, KTX2, ...), a CMYK JPEG, or an image already no larger than the
-// preview would be;
-// kTooLarge beyond max_source_pixels; kCorrupt for bytes that do not decode.
+// Errors (the caller then serves the full image alone): kUnsupportedFormat for a format other
+// than PNG and JPEG (WebP, KTX2, ...), a CMYK JPEG, or an image already no larger than the
+// preview would be; kTooLarge beyond max_source_pixels; kCorrupt for bytes that do not decode;
+// kInvalidInput for max_side < 1.
 Result<Preview> make_preview(const Image& source, const PreviewOptions& options = {});
 
 }  // namespace veneer::core

@@ -104,7 +104,6 @@ Result<ZipFiles> read_zip(const std::vector<uint8_t>& zip, uint64_t max_bytes) {
           inflateEnd(&zs);
           return too_large("zip entry has a suspicious compression ratio: " + name);
         }
-        if (r == Z_BUF_ERROR && zs.avail_in == 0) break;  // input ran out
       }
       if (r == Z_OK && out.size() == usize) {  // all there: the stream must end here
         uint8_t extra;
