@@ -89,7 +89,7 @@ struct Encoded {
   core::ProgressiveMesh quantized;            // what a client rebuilds: the record on the grid
   Quantization quantization;
   // One per image that has a preview (manifest "previews", in the same order): the caller
-  // stores `bytes` under preview_file_name(image, preview mime type).
+  // stores `bytes` under `file` (preview_file_name() of the image and the preview's type).
   struct TexturePreview {
     size_t image = 0;
     std::string file;  // "textures/3.preview.jpg"
