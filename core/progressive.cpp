@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <set>
 
 #include "core/refine.h"
 
@@ -187,6 +188,181 @@ Result<ProgressiveMesh> build_progressive(const Asset& input, const ProgressiveO
   ProgressiveMesh pm = progressive_from(input, *r);
   make_levels(pm, options.extra_levels);
   return pm;
+}
+
+std::vector<size_t> group_splits(ProgressiveMesh& pm, size_t group) {
+  const size_t n = pm.splits.size();
+  if (group < 2 || n < 2) return {};
+  const Mesh& B = pm.base.mesh;
+  const uint32_t P0 = uint32_t(B.position_count()), T0 = uint32_t(B.triangle_count()), W0 = uint32_t(B.wedge_count());
+  const uint32_t NT = uint32_t(pm.new_triangles.size()), NW = uint32_t(pm.new_wedges.size());
+  const size_t stride = pm.attribute_stride;
+
+  // the runs: cut at every level, then into equal pieces of at most `group`
+  std::vector<size_t> cuts = {0, n};
+  for (const Level& l : pm.levels)
+    if (l.splits > 0 && l.splits < n) cuts.push_back(l.splits);
+  std::sort(cuts.begin(), cuts.end());
+  cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
+  std::vector<size_t> runs;
+  for (size_t c = 0; c + 1 < cuts.size(); ++c) {
+    const size_t len = cuts[c + 1] - cuts[c], pieces = (len + group - 1) / group;
+    for (size_t k = 0; k < pieces; ++k) runs.push_back(cuts[c] + len * k / pieces);
+  }
+  runs.push_back(n);
+
+  // which split created each new triangle and wedge (old ids)
+  std::vector<uint32_t> tri_split(NT), wedge_split(NW);
+  for (uint32_t i = 0; i < n; ++i) {
+    const VertexSplit& s = pm.splits[i];
+    for (uint32_t r = s.triangles_begin; r < s.triangles_end; ++r) tri_split[r] = i;
+    for (uint32_t r = s.wedges_begin; r < s.wedges_end; ++r) wedge_split[r] = i;
+  }
+  // the last split (old index) that wrote each position, corner and wedge
+  std::vector<uint32_t> wrote_position(P0 + n, kNone), wrote_corner(3 * size_t(T0 + NT), kNone), wrote_wedge(W0 + NW, kNone);
+  std::vector<uint32_t> position_map(P0 + n);  // old id -> new id
+  for (uint32_t p = 0; p < P0; ++p) position_map[p] = p;
+  std::vector<uint32_t> order;
+  order.reserve(n);
+  std::vector<std::vector<uint32_t>> next;
+  std::vector<uint32_t> waiting, before;
+  for (size_t r = 0; r + 1 < runs.size(); ++r) {
+    const uint32_t a = uint32_t(runs[r]), b = uint32_t(runs[r + 1]);
+    next.assign(b - a, {});
+    waiting.assign(b - a, 0);
+    for (uint32_t i = a; i < b; ++i) {
+      const VertexSplit& s = pm.splits[i];
+      before.clear();
+      auto created = [&](uint32_t j) {  // j created something i names
+        if (j != kNone && j >= a && j < i) before.push_back(j);
+      };
+      auto writes = [&](std::vector<uint32_t>& last, size_t x) {
+        if (last[x] != kNone && last[x] >= a) before.push_back(last[x]);
+        last[x] = i;
+      };
+      auto position_creator = [&](uint32_t p) { return p >= P0 ? p - P0 : kNone; };
+      auto wedge_creator = [&](uint32_t w) { return w >= W0 && w - W0 < NW ? wedge_split[w - W0] : kNone; };
+      created(position_creator(s.vertex));
+      writes(wrote_position, s.vertex);
+      wrote_position[P0 + i] = i;
+      for (uint32_t k = s.wedges_begin; k < s.wedges_end; ++k) {
+        created(position_creator(pm.new_wedges[k].position));
+        wrote_wedge[W0 + k] = i;
+      }
+      for (uint32_t k = s.triangles_begin; k < s.triangles_end; ++k) {
+        for (uint32_t w : pm.new_triangles[k].wedge) created(wedge_creator(w));
+        for (uint32_t c = 0; c < 3; ++c) wrote_corner[3 * size_t(T0 + k) + c] = i;
+      }
+      for (uint32_t k = s.corners_begin; k < s.corners_end; ++k) {
+        const MovedCorner& m = pm.moved_corners[k];
+        const uint32_t t = m.corner / 3;
+        created(t >= T0 && t - T0 < NT ? tri_split[t - T0] : kNone);
+        created(wedge_creator(m.wedge));
+        writes(wrote_corner, m.corner);
+      }
+      for (uint32_t k = s.updates_begin; k < s.updates_end; ++k) {
+        created(wedge_creator(pm.wedge_updates[k].wedge));
+        writes(wrote_wedge, pm.wedge_updates[k].wedge);
+      }
+      for (uint32_t k = s.moves_begin; k < s.moves_end; ++k) {
+        created(wedge_creator(pm.wedge_moves[k]));
+        writes(wrote_wedge, pm.wedge_moves[k]);
+      }
+      std::sort(before.begin(), before.end());
+      before.erase(std::unique(before.begin(), before.end()), before.end());
+      for (uint32_t j : before) next[j - a].push_back(i);
+      waiting[i - a] = uint32_t(before.size());
+    }
+    // the ready splits by their vertex's new id: the next one up from the last, else the lowest
+    std::set<std::pair<uint32_t, uint32_t>> ready;
+    auto make_ready = [&](uint32_t i) { ready.insert({position_map[pm.splits[i].vertex], i}); };
+    for (uint32_t i = a; i < b; ++i)
+      if (!waiting[i - a]) make_ready(i);
+    uint32_t last = 0;
+    while (!ready.empty()) {
+      auto it = ready.lower_bound({last, 0});
+      if (it == ready.end()) it = ready.begin();
+      const uint32_t i = it->second;
+      last = it->first;
+      ready.erase(it);
+      position_map[P0 + i] = P0 + uint32_t(order.size());
+      order.push_back(i);
+      for (uint32_t j : next[i - a])
+        if (--waiting[j - a] == 0) make_ready(j);
+    }
+  }
+  if (order.size() != n) return {};  // cannot happen: the dependencies point backwards only
+
+  // the rows in the new order, every id renumbered
+  ProgressiveMesh out;
+  out.splits.reserve(n);
+  out.new_triangles.reserve(NT);
+  out.new_wedges.reserve(NW);
+  out.moved_corners.reserve(pm.moved_corners.size());
+  out.wedge_updates.reserve(pm.wedge_updates.size());
+  out.wedge_moves.reserve(pm.wedge_moves.size());
+  out.attributes.reserve(pm.attributes.size());
+  std::vector<uint32_t> tri_map(T0 + NT), wedge_map(W0 + NW);
+  for (uint32_t t = 0; t < T0; ++t) tri_map[t] = t;
+  for (uint32_t w = 0; w < W0; ++w) wedge_map[w] = w;
+  uint32_t next_tri = T0, next_wedge = W0;
+  auto row = [&](uint32_t old) -> uint32_t {
+    if (!stride) return 0;
+    const uint32_t r = uint32_t(out.attributes.size() / stride);
+    out.attributes.insert(out.attributes.end(), pm.attributes.begin() + ptrdiff_t(old * stride),
+                          pm.attributes.begin() + ptrdiff_t((old + 1) * stride));
+    return r;
+  };
+  size_t run = 0;
+  for (size_t k = 0; k < n; ++k) {
+    while (runs[run + 1] <= k) ++run;
+    const VertexSplit& s = pm.splits[order[k]];
+    VertexSplit o = s;
+    o.vertex = position_map[s.vertex];
+    o.error = pm.splits[runs[run]].error;
+    for (uint32_t i = s.wedges_begin; i < s.wedges_end; ++i) wedge_map[W0 + i] = next_wedge++;
+    for (uint32_t i = s.triangles_begin; i < s.triangles_end; ++i) tri_map[T0 + i] = next_tri++;
+    o.wedges_begin = uint32_t(out.new_wedges.size());
+    for (uint32_t i = s.wedges_begin; i < s.wedges_end; ++i)
+      out.new_wedges.push_back({position_map[pm.new_wedges[i].position], row(pm.new_wedges[i].attributes)});
+    o.wedges_end = uint32_t(out.new_wedges.size());
+    o.triangles_begin = uint32_t(out.new_triangles.size());
+    for (uint32_t i = s.triangles_begin; i < s.triangles_end; ++i) {
+      NewTriangle t = pm.new_triangles[i];
+      for (uint32_t& w : t.wedge) w = wedge_map[w];
+      out.new_triangles.push_back(t);
+    }
+    o.triangles_end = uint32_t(out.new_triangles.size());
+    o.corners_begin = uint32_t(out.moved_corners.size());
+    for (uint32_t i = s.corners_begin; i < s.corners_end; ++i) {
+      const MovedCorner& m = pm.moved_corners[i];
+      out.moved_corners.push_back({tri_map[m.corner / 3] * 3 + m.corner % 3, wedge_map[m.wedge]});
+    }
+    o.corners_end = uint32_t(out.moved_corners.size());
+    o.updates_begin = uint32_t(out.wedge_updates.size());
+    for (uint32_t i = s.updates_begin; i < s.updates_end; ++i)
+      out.wedge_updates.push_back({wedge_map[pm.wedge_updates[i].wedge], row(pm.wedge_updates[i].attributes)});
+    o.updates_end = uint32_t(out.wedge_updates.size());
+    o.moves_begin = uint32_t(out.wedge_moves.size());
+    for (uint32_t i = s.moves_begin; i < s.moves_end; ++i) out.wedge_moves.push_back(wedge_map[pm.wedge_moves[i]]);
+    o.moves_end = uint32_t(out.wedge_moves.size());
+    out.splits.push_back(o);
+  }
+  pm.splits = std::move(out.splits);
+  pm.new_triangles = std::move(out.new_triangles);
+  pm.new_wedges = std::move(out.new_wedges);
+  pm.moved_corners = std::move(out.moved_corners);
+  pm.wedge_updates = std::move(out.wedge_updates);
+  pm.wedge_moves = std::move(out.wedge_moves);
+  pm.attributes = std::move(out.attributes);
+  pm.verified_splits = 0;
+  (void)verify_splits(pm);
+  for (Level& l : pm.levels) {  // the same meshes; their counts follow the new rows
+    l.faces = pm.faces_at(l.splits);
+    l.wedges = pm.wedges_at(l.splits);
+  }
+  runs.erase(runs.begin());
+  return runs;
 }
 
 Asset level(const ProgressiveMesh& pm, size_t k) {

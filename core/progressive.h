@@ -138,6 +138,20 @@ ProgressiveMesh progressive_from(const Asset& input, const DecimateResult& resul
 // has both, on the same mesh).
 void make_levels(ProgressiveMesh& pm, const std::vector<size_t>& extra);
 
+// Puts the splits of every run of at most `group` consecutive splits (runs never cross a level
+// of pm.levels) in ascending order of their vertex s, as far as the splits' dependencies allow,
+// so that the wire format can code each vertex as a short step from the previous one
+// (proto/FORMAT.md 4.3). A split stays after every split of its run that created an element it
+// names (a position, wedge or triangle) or that wrote a value it writes too (a position, a
+// corner, a wedge's attributes or place); writes are absolute, so splits that share neither
+// commute. New elements are renumbered in the new order. The mesh at every run's end is the
+// same as before (the same triangles, positions, wedges and values; new ones under other ids),
+// so every level keeps its mesh; inside a run, a prefix may hold some of the run's finer splits
+// before coarser ones. Every split of a run takes the run's first (largest) error, so errors
+// stay non-increasing. Returns the runs' ends (ascending, the last is pm.splits.size()); `group`
+// < 2 leaves pm as it is and returns nothing. O(rows log group) time, O(rows) memory.
+std::vector<size_t> group_splits(ProgressiveMesh& pm, size_t group);
+
 // The mesh with the first k splits applied, as an asset the exporter writes (materials etc. of
 // the base). k is clamped to splits.size().
 Asset level(const ProgressiveMesh& pm, size_t k);

@@ -78,6 +78,8 @@ struct Models {
   UintModel error_delta;
   SintModel dpos_s[3], dpos_t[3];
   uint16_t s_stays = kProbInit;  // version 3: s keeps its place (no move coded)
+  uint16_t s_up = kProbInit;     // version 4: s is at or above the previous split's vertex...
+  UintModel s_step;              // ...by this much
   UintModel n_wedges, n_tris, n_moves, n_updates, n_extra;
   uint16_t wedge_at_t = kProbInit;
   BitTree<6> attr_ref;
@@ -135,6 +137,8 @@ struct Models {
     tree(tri_sref);
     tree(tri_tref);
     tree(tri_xref);
+    f(s_up);
+    uint_model(s_step);
   }
   void save(std::vector<uint16_t>& out) {
     out.clear();
@@ -408,6 +412,7 @@ struct Coder {
   // `major`: the batch format version being read or written (1 predicts neither a normal
   // component nor the fan side, 2 no chart)
   uint32_t major;
+  uint32_t prev_s = 0;  // version 4: the previous split's vertex in this batch (0 before the first)
   Coder(const Quantization& quant, size_t stride, uint32_t major_version)
       : q(quant), m(stride), scratch(stride), chart_row(stride), best_row(stride), major(major_version) {
     normals_begin = q.normal.bits > 0 && stride >= 2 * q.uv.size() + 3 ? 2 * q.uv.size() : stride;
@@ -632,7 +637,15 @@ struct Coder {
     auto sink = [&](double FieldBits::*f) { e.set_sink(fb ? &(fb->*f) : nullptr); };
 
     sink(&FieldBits::vertex);
-    encode_uniform(e, sd.s, P);
+    if (major >= 4) {  // a step up from the previous split's vertex, else an id below it
+      const bool up = sd.s >= prev_s;
+      e.bit(m.s_up, up);
+      if (up) m.s_step.encode(e, sd.s - prev_s);
+      else encode_uniform(e, sd.s, prev_s);
+      prev_s = sd.s;
+    } else {
+      encode_uniform(e, sd.s, P);
+    }
     sink(&FieldBits::error);
     m.error_delta.encode(e, uint32_t(sd.error_code - t.error_code));
     sink(&FieldBits::geometry);
@@ -759,7 +772,18 @@ struct Coder {
     const uint32_t F = uint32_t(t.corner_wedge.size() / 3);
     sd.clear();
     uint32_t v;
-    if (!decode_uniform(d, P, sd.s)) return "split vertex out of range";
+    if (major >= 4) {
+      if (d.bit(m.s_up)) {
+        uint32_t step;
+        if (!m.s_step.decode(d, step) || step >= P - prev_s) return "split vertex out of range";
+        sd.s = prev_s + step;
+      } else if (!decode_uniform(d, prev_s, sd.s)) {
+        return "split vertex out of range";
+      }
+      prev_s = sd.s;
+    } else if (!decode_uniform(d, P, sd.s)) {
+      return "split vertex out of range";
+    }
     if (!m.error_delta.decode(d, v) || v > uint32_t(kErrorCodeZero) || t.error_code + int32_t(v) > kErrorCodeZero)
       return "error code out of range";
     sd.error_code = t.error_code + int32_t(v);

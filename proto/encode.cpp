@@ -51,6 +51,7 @@ Result<Encoded> encode(const core::ProgressiveMesh& pm, const EncodeOptions& o) 
   const Quantization& q = enc.quantization;
   enc.quantized = quantize(pm, q);
   core::ProgressiveMesh& qpm = enc.quantized;
+  core::group_splits(qpm, o.group_splits);
   auto base = encode_base(qpm, q, o.draco_speed);
   if (!base) return base.status();
   enc.base = std::move(base).value();

@@ -33,10 +33,10 @@
 namespace veneer::proto {
 
 // The version this build writes, and the oldest major it still reads (FORMAT.md "Versions").
-inline constexpr int kFormatMajor = 3;
-inline constexpr int kFormatMinor = 1;
+inline constexpr int kFormatMajor = 4;
+inline constexpr int kFormatMinor = 0;
 inline constexpr int kOldestReadMajor = 1;
-inline constexpr const char* kReadsVersions = "1.x, 2.x and 3.x";
+inline constexpr const char* kReadsVersions = "1.x, 2.x, 3.x and 4.x";
 
 // One quantization grid: value = float(q) * (range / float(2^bits - 1)) + origin[i], in float
 // arithmetic, exactly as Draco dequantizes.
@@ -74,6 +74,9 @@ struct EncodeOptions {
   int color_bits = 8;
   size_t batch_bytes = 32 * 1024;  // cut a batch once it reaches about this size...
   bool cut_at_levels = true;       // ...and at every level of the level table
+  // Reorder the splits in runs of this many (core::group_splits), so that their vertices come
+  // in ascending order and cost a short step each (version 4); 0 or 1 keeps the record's order.
+  size_t group_splits = 512;
   int draco_speed = 5;
   std::string model_id;            // written into the manifest
   // Texture previews (FORMAT.md "previews"): a small copy of every PNG or JPEG image whose

@@ -199,8 +199,9 @@ class RangeDecoder {
 }
 
 // FORMAT.md: the versions this client reads (2.0 predicts a normal component, 3.0 carries
-// attribute rows through the chart's affine map; section 4.3)
-const OLDEST_MAJOR = 1, FORMAT_MAJOR = 3, READS = '1.x, 2.x and 3.x';
+// attribute rows through the chart's affine map, 4.0 codes the split vertex as a step up from
+// the previous one; section 4.3)
+const OLDEST_MAJOR = 1, FORMAT_MAJOR = 4, READS = '1.x, 2.x, 3.x and 4.x';
 const MAX_PREDICTED_NORMAL_BITS = 26; // max^2 stays exact in a double
 
 const probs = (n) => new Uint16Array(n).fill(1024);
@@ -212,6 +213,8 @@ class Models {
     this.ds = [uintModel(), uintModel(), uintModel()];
     this.dt = [uintModel(), uintModel(), uintModel()];
     this.sStays = probs(1); // 3.0
+    this.sUp = probs(1); // 4.0: s at or above the previous split's vertex, by sStep
+    this.sStep = uintModel();
     this.nWedges = uintModel();
     this.nTris = uintModel();
     this.nMoves = uintModel();
@@ -398,6 +401,8 @@ class Topology {
     this.nmax = h.q.normal ? h.q.normal.max : 0;
     this.predict = false; // set per batch from its major version
     this.v3 = false; // version 3 (set per batch): chart prediction, s_stays, new triangles by position
+    this.v4 = false; // version 4 (set per batch): the split vertex as a step up
+    this.prevS = 0;
     this.batches = 0; this.batchMajor = 0; this.models = null; // batches decoded; version 3 carries the models on
     this.listS = []; this.listT = []; this.listX = []; this.listX2 = []; this.keys = []; // 3.0: L by position (new triangles)
     this.chartRow = new Array(stride).fill(0);
@@ -608,8 +613,21 @@ class Topology {
   decodeSplit(d, m) {
     const stride = this.stride, P = this.P, W = this.W, F = this.F, sd = this.sd;
     for (const a of sd.lists) if (a.length) a.length = 0;
-    const s = d.uniform(P);
-    if (s < 0) return 'split vertex out of range';
+    let s;
+    if (this.v4) { // a step up from the previous split's vertex, else an id below it
+      if (d.bit(m.sUp, 0) === 1) {
+        const step = d.uint(m.sStep);
+        if (step < 0 || step >= P - this.prevS) return 'split vertex out of range';
+        s = this.prevS + step;
+      } else {
+        s = d.uniform(this.prevS);
+        if (s < 0) return 'split vertex out of range';
+      }
+      this.prevS = s;
+    } else {
+      s = d.uniform(P);
+      if (s < 0) return 'split vertex out of range';
+    }
     sd.s = s;
     const de = d.uint(m.error);
     if (de < 0 || de > ERROR_CODE_ZERO || this.errorCode + de > ERROR_CODE_ZERO) return 'error code out of range';
@@ -855,6 +873,8 @@ function decodeBatch(bytes, topo, rec) {
   const m = major >= 3 && topo.batches > 0 ? topo.models : new Models(topo.stride);
   topo.predict = major >= 2;
   topo.v3 = major >= 3;
+  topo.v4 = major >= 4;
+  topo.prevS = 0; // 4.0: the previous split's vertex, 0 at a batch's start
   const q = topo.h.q, stride = topo.stride, rg = topo.h.rowGrids, rd = topo.h.rowDims;
   const mark = rec.mark();
   const fail = (msg) => {

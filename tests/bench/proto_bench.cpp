@@ -64,9 +64,12 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 int main(int argc, char** argv) {
   std::vector<std::string> models;
   int reps = 5;
+  proto::EncodeOptions eo;
   for (int i = 1; i < argc; ++i) {
     if (std::string(argv[i]) == "--reps" && i + 1 < argc)
       reps = std::max(1, std::atoi(argv[++i]));
+    else if (std::string(argv[i]) == "--group" && i + 1 < argc)
+      eo.group_splits = size_t(std::max(0, std::atoi(argv[++i])));
     else
       models.push_back(argv[i]);
   }
@@ -96,7 +99,6 @@ int main(int argc, char** argv) {
     }
     auto pm = core::build_progressive(*a, {});
     if (!pm.is_ok()) continue;
-    proto::EncodeOptions eo;
     auto enc = proto::encode(*pm, eo);
     if (!enc.is_ok()) {
       std::printf("%-26s encode failed: %s\n", name.c_str(), enc.status().message().c_str());

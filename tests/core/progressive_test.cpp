@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <functional>
 #include <gtest/gtest.h>
 
@@ -101,6 +102,59 @@ TEST(Progressive, RefineThenCoarsenRestoresIdenticalBuffersAndStepSizeDoesNotMat
     EXPECT_EQ(one.indices, base_indices);
     EXPECT_FALSE(core::refine(one, pm, n + 1).is_ok()) << "refining past the end is refused";
   }
+}
+
+// core::group_splits: the mesh at the end of every run (so at every level) is the one the
+// decimator's order gives, every prefix refines, errors stay non-increasing, and the split
+// vertices climb from one split to the next far more often than in the decimator's order.
+TEST(Progressive, GroupedSplitsKeepEveryRunsMeshAndClimbInVertexOrder) {
+  for (auto& [name, a] : inputs()) {
+    SCOPED_TRACE(name);
+    const core::ProgressiveMesh pm = core::progressive_from(a, decimate_to_base(a));
+    const size_t n = pm.splits.size(), group = 16;
+    core::ProgressiveMesh g = pm;
+    const std::vector<size_t> ends = core::group_splits(g, group);
+    ASSERT_EQ(g.splits.size(), n);
+    ASSERT_FALSE(ends.empty());
+    EXPECT_EQ(ends.back(), n);
+    EXPECT_EQ(g.verified_splits, n) << "the regrouped record is consistent";
+    for (size_t i = 0, at = 0; i < ends.size(); at = ends[i++]) EXPECT_LE(ends[i] - at, group);
+    for (const core::Level& l : pm.levels)
+      EXPECT_TRUE(std::binary_search(ends.begin(), ends.end(), l.splits) || l.splits == 0) << "level " << l.name;
+    for (size_t i = 1; i < n; ++i) ASSERT_LE(g.splits[i].error, g.splits[i - 1].error) << "split " << i;
+    // the same mesh at (a sample of) the runs' ends, refining both records one split at a time
+    core::RenderMesh want = core::render_base(pm), got = core::render_base(g);
+    const size_t every = std::max<size_t>(1, ends.size() / 40);
+    size_t checked = 0;
+    for (size_t i = 0; i < ends.size(); ++i) {
+      while (got.splits_applied < ends[i]) {
+        ASSERT_TRUE(core::refine(got, g, 1).is_ok()) << "split " << got.splits_applied;
+        ASSERT_TRUE(core::refine(want, pm, 1).is_ok());
+      }
+      if (i % every && i + 1 < ends.size()) continue;
+      EXPECT_EQ(got.indices.size(), want.indices.size()) << "run end " << ends[i];
+      EXPECT_TRUE(test::canonical_triangles(core::to_mesh(got, g)) == test::canonical_triangles(core::to_mesh(want, pm)))
+          << "run end " << ends[i];
+      ++checked;
+    }
+    EXPECT_GE(checked, std::min<size_t>(ends.size(), 40));
+    Asset full = core::level(g, n);
+    EXPECT_TRUE(test::canonical_triangles(full.mesh) == test::canonical_triangles(a.mesh)) << "full level differs from the input";
+    size_t climbs = 0, climbs_before = 0;
+    for (size_t i = 1; i < n; ++i) {
+      climbs += g.splits[i].vertex >= g.splits[i - 1].vertex;
+      climbs_before += pm.splits[i].vertex >= pm.splits[i - 1].vertex;
+    }
+    if (n >= 100) {  // the decimator's order climbs about half the time (a grid's, 88%)
+      EXPECT_GT(climbs, climbs_before);
+      EXPECT_GE(double(climbs), 0.8 * double(n - 1)) << climbs_before << " before";
+    }
+  }
+  // nothing to do: a group of 1, a record of one split
+  core::ProgressiveMesh pm = core::progressive_from(test::make_grid(4), decimate_to_base(test::make_grid(4)));
+  const auto before = pm.splits.size();
+  EXPECT_TRUE(core::group_splits(pm, 1).empty());
+  EXPECT_EQ(pm.splits.size(), before);
 }
 
 // "full" and "base" are always in the level table: a percentage or a requested face count that

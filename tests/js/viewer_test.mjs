@@ -272,7 +272,7 @@ try {
   // disk's (3.0) end with a split at a vertex of valence ~100, past the coders' short-list paths
   const goldenDir = path.resolve(path.dirname(new URL(import.meta.url).pathname), '../data/golden');
   const goldenFiles = {}; // URL path -> file
-  const goldenSets = [['grid', 'v1.0'], ['grid', 'v2.0'], ['grid', 'v3.0'], ['grid', 'v3.1'], ['fan', 'v3.0'], ['fan', 'v3.1']];
+  const goldenSets = [['grid', 'v1.0'], ['grid', 'v2.0'], ['grid', 'v3.0'], ['grid', 'v3.1'], ['grid', 'v4.0'], ['fan', 'v3.0'], ['fan', 'v3.1'], ['fan', 'v4.0']];
   for (const [set, v] of goldenSets) {
     const version = `${set}-${v}`;
     const dir = path.join(out, `golden-${version}`);

@@ -304,7 +304,7 @@ TEST(ProtoGolden, FanDiskEncodesToTheCurrentVersionsGoldenBytes) { check_golden(
 // Every version's golden files decode to the grid with its +z normals (2.0 codes normals
 // differently from 1.0, 3.0 predicts attribute rows through the chart).
 TEST(ProtoGolden, EveryVersionsGoldenFilesDecodeToTheGrid) {
-  for (const std::string version : {"v1.0", "v2.0", "v3.0", "v3.1"}) {
+  for (const std::string version : {"v1.0", "v2.0", "v3.0", "v3.1", "v4.0"}) {
     SCOPED_TRACE(version);
     std::vector<uint8_t> base = read_bytes(golden_name(0, version));
     ASSERT_FALSE(base.empty()) << golden_name(0, version);
@@ -395,11 +395,12 @@ TEST(ProtoRejects, ABatchOfAnotherVersionAfterTheFirstIsRefused) {
   ASSERT_TRUE(st.is_ok()) << st.status().to_string();
   EXPECT_FALSE(st->models.empty()) << "the state keeps the models for the next batch";
   std::vector<uint8_t> b = g.enc.batches[1];
-  b[4] = 2;  // a 2.0 batch after a 3.0 one
+  b[4] = uint8_t(proto::kFormatMajor - 1);  // a batch of the version before after one of this version
   const size_t splits = st->pm.splits.size();
   Status s = proto::decode_batch(b.data(), b.size(), *st);
   EXPECT_EQ(s.code(), StatusCode::kCorrupt) << s.to_string();
-  EXPECT_NE(s.message().find("after batches of format 3"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("after batches of format " + std::to_string(proto::kFormatMajor)), std::string::npos)
+      << s.message();
   EXPECT_EQ(st->pm.splits.size(), splits);
   EXPECT_TRUE(st->failed.empty()) << "a refused header leaves the state usable";
   // and the real batch still decodes on that state
@@ -418,29 +419,44 @@ TEST(ProtoRejects, AStateWithoutTheCarriedModelsRefusesTheNextBatch) {
   EXPECT_EQ(s.code(), StatusCode::kCorrupt) << s.to_string();
 }
 
+// A split vertex at or past the position count: in 1.x-3.x a uniform id over the next power of
+// two, from 4.0 a step up from the previous vertex (0 at a batch's start) that lands past it.
 TEST(ProtoRejects, SplitVertexPastThePositionCountIsCaught) {
   Golden g = golden_encoding();
   size_t k = 0;
-  auto st = decode_all(g, 0);
-  while ((st->topology.position.size() & (st->topology.position.size() - 1)) == 0 && k < g.enc.batches.size())
-    st = decode_all(g, ++k);  // a state whose position count is not a power of two
-  const uint32_t P = uint32_t(st->topology.position.size());
-  const size_t applied = st->pm.splits.size();
-  const int bits = proto::bit_length(P - 1);
-  ASSERT_GT((1u << bits) - 1, P - 1) << "need a position count that is not a power of two";
-  std::vector<uint8_t> payload;
-  proto::RangeEncoder e(payload);
-  e.direct((1u << bits) - 1, bits);  // s = 2^bits - 1 >= P
-  e.finish();
-  proto::ByteWriter w;
-  w.raw(reinterpret_cast<const uint8_t*>("VNSB"), 4);
-  w.u8(uint8_t(proto::kFormatMajor)), w.u8(0), w.u16(0), w.u32(uint32_t(applied)), w.u32(1), w.u32(P), w.u32(uint32_t(st->topology.wedge_position.size())),
-      w.u32(uint32_t(st->topology.corner_wedge.size() / 3)), w.u32(uint32_t(payload.size()));
-  w.raw(payload.data(), payload.size());
-  Status s = proto::decode_batch(w.bytes.data(), w.bytes.size(), *st);
-  EXPECT_EQ(s.code(), StatusCode::kCorrupt);
-  EXPECT_NE(s.message().find("vertex out of range"), std::string::npos) << s.message();
-  EXPECT_EQ(st->pm.splits.size(), applied);
+  auto st0 = decode_all(g, 0);
+  while ((st0->topology.position.size() & (st0->topology.position.size() - 1)) == 0 && k < g.enc.batches.size())
+    st0 = decode_all(g, ++k);  // a state whose position count is not a power of two
+  for (int major : {3, proto::kFormatMajor}) {
+    SCOPED_TRACE(major);
+    auto st = decode_all(g, k);
+    const uint32_t P = uint32_t(st->topology.position.size());
+    const size_t applied = st->pm.splits.size();
+    const int bits = proto::bit_length(P - 1);
+    ASSERT_GT((1u << bits) - 1, P - 1) << "need a position count that is not a power of two";
+    std::vector<uint8_t> payload;
+    proto::RangeEncoder e(payload);
+    if (major >= 4) {
+      uint16_t up = uint16_t(proto::kProbInit);
+      e.bit(up, 1);
+      proto::UintModel step;
+      step.encode(e, P);  // s = 0 + P
+    } else {
+      e.direct((1u << bits) - 1, bits);  // s = 2^bits - 1 >= P
+    }
+    e.finish();
+    proto::ByteWriter w;
+    w.raw(reinterpret_cast<const uint8_t*>("VNSB"), 4);
+    w.u8(uint8_t(major)), w.u8(0), w.u16(0), w.u32(uint32_t(applied)), w.u32(1), w.u32(P),
+        w.u32(uint32_t(st->topology.wedge_position.size())), w.u32(uint32_t(st->topology.corner_wedge.size() / 3)),
+        w.u32(uint32_t(payload.size()));
+    w.raw(payload.data(), payload.size());
+    st->batches_decoded = 0;  // take the batch as a first one, whatever its version
+    Status s = proto::decode_batch(w.bytes.data(), w.bytes.size(), *st);
+    EXPECT_EQ(s.code(), StatusCode::kCorrupt);
+    EXPECT_NE(s.message().find("vertex out of range"), std::string::npos) << s.message();
+    EXPECT_EQ(st->pm.splits.size(), applied);
+  }
 }
 
 TEST(ProtoRejects, AbsurdCountsAllocateNothing) {
