@@ -80,15 +80,15 @@ int main(int argc, char** argv) {
                           "painted_wooden_cabinet/painted_wooden_cabinet_1k.gltf",
                           "painted_wooden_stool/painted_wooden_stool_1k.gltf"})
       models.push_back(std::string(VENEER_SHARED_MODELS_DIR) + "/" + m);
-  // "2.0 attr", "2.0 uncut" and "3.0 uncut": the same record coded as one batch by format 2.0
-  // and by this version (what 3.0 saves, before the cuts)
+  // "2.0 attr", "2.0 uncut" and "uncut": the same record coded as one batch by format 2.0
+  // and by this version (what the versions since 2.0 save, before the cuts)
   // "nrm": the part of "attr" that codes normals; "w/o nrm": bits/s less that part (the
   // connectivity, geometry and UVs a mesh without normals would cost)
   std::printf("%-26s %7s %7s %7s %8s %6s %7s %6s %6s %6s %6s %6s %6s %8s %9s %9s %9s %9s %6s %8s %12s %12s %12s\n", "model", "faces",
               "splits", "base B", "batch B", "bits/s", "w/o nrm", "vert", "conn", "geom", "attr", "nrm", "err", "2.0 attr",
-              "2.0 uncut", "3.0 uncut",
+              "2.0 uncut", "uncut",
               "stream B", "draco B", "ratio", "base ms", "batch spl/s", "refine spl/s", "all spl/s");
-  double sum_bits = 0, sum_ratio = 0, sum_v2 = 0, sum_v3 = 0, sum_no_normals = 0;
+  double sum_bits = 0, sum_ratio = 0, sum_v2 = 0, sum_now = 0, sum_no_normals = 0;
   int n_models = 0;
   for (const std::string& path : models) {
     std::string name = path.substr(path.find_last_of('/') + 1);
@@ -145,7 +145,7 @@ int main(int argc, char** argv) {
                 v2.bits_attributes / per, v2.bits_total / per, bs.bits_total / per, stream, single, ratio, 1e3 * best_base,
                 double(n) / best_decode, double(n) / best_refine, double(n) / best_total);
     sum_v2 += v2.bits_total / per;
-    sum_v3 += bs.bits_total / per;
+    sum_now += bs.bits_total / per;
     sum_bits += bits;
     sum_no_normals += no_normals;
     sum_ratio += ratio;
@@ -153,8 +153,8 @@ int main(int argc, char** argv) {
   }
   if (n_models)
     std::printf("mean over %d models: %.1f bits/split (target <= 48; %.1f without the normals), stream / single-rate Draco "
-                "%.2f (target <= 1.3); uncut, format 2.0 %.1f and 3.0 %.1f bits/split\n",
+                "%.2f (target <= 1.3); uncut, format 2.0 %.1f and this version %.1f bits/split\n",
                 n_models, sum_bits / n_models, sum_no_normals / n_models, sum_ratio / n_models, sum_v2 / n_models,
-                sum_v3 / n_models);
+                sum_now / n_models);
   return 0;
 }
