@@ -313,6 +313,17 @@ std::vector<size_t> group_splits(ProgressiveMesh& pm, size_t group) {
                           pm.attributes.begin() + ptrdiff_t((old + 1) * stride));
     return r;
   };
+  // where each wedge is (new ids), replayed to find every new triangle's corner at s, and how far
+  // each new triangle turned
+  std::vector<uint32_t> wedge_at(W0 + NW);
+  for (uint32_t w = 0; w < W0; ++w) wedge_at[w] = B.wedge_position[w];
+  std::vector<uint8_t> turn(T0 + NT, 0);
+  struct Turned {
+    NewTriangle t;
+    uint8_t turn;
+    bool regular, t_follows;
+  };
+  std::vector<Turned> tris;
   size_t run = 0;
   for (size_t k = 0; k < n; ++k) {
     while (runs[run + 1] <= k) ++run;
@@ -320,23 +331,50 @@ std::vector<size_t> group_splits(ProgressiveMesh& pm, size_t group) {
     VertexSplit o = s;
     o.vertex = position_map[s.vertex];
     o.error = pm.splits[runs[run]].error;
+    const uint32_t t_id = P0 + uint32_t(k);
     for (uint32_t i = s.wedges_begin; i < s.wedges_end; ++i) wedge_map[W0 + i] = next_wedge++;
-    for (uint32_t i = s.triangles_begin; i < s.triangles_end; ++i) tri_map[T0 + i] = next_tri++;
     o.wedges_begin = uint32_t(out.new_wedges.size());
-    for (uint32_t i = s.wedges_begin; i < s.wedges_end; ++i)
+    for (uint32_t i = s.wedges_begin; i < s.wedges_end; ++i) {
       out.new_wedges.push_back({position_map[pm.new_wedges[i].position], row(pm.new_wedges[i].attributes)});
+      wedge_at[W0 + out.new_wedges.size() - 1] = out.new_wedges.back().position;
+    }
     o.wedges_end = uint32_t(out.new_wedges.size());
+    // every triangle s-t-x starts at s (the same triangle turned), and of two such triangles the
+    // one where t follows s comes first (a split's usual pair: s-t-x, then t-s-y)
     o.triangles_begin = uint32_t(out.new_triangles.size());
+    const uint32_t nt = s.triangles_end - s.triangles_begin;
+    tris.clear();
     for (uint32_t i = s.triangles_begin; i < s.triangles_end; ++i) {
-      NewTriangle t = pm.new_triangles[i];
-      for (uint32_t& w : t.wedge) w = wedge_map[w];
-      out.new_triangles.push_back(t);
+      Turned x{pm.new_triangles[i], 0, false, false};
+      for (uint32_t& w : x.t.wedge) w = wedge_map[w];
+      int at_s = -1, n_s = 0, n_t = 0;
+      for (int c = 0; c < 3; ++c) {
+        const uint32_t p = wedge_at[x.t.wedge[c]];
+        if (p == o.vertex) at_s = c, ++n_s;
+        n_t += p == t_id;
+      }
+      if (n_s == 1 && n_t == 1) {
+        const NewTriangle was = x.t;
+        for (int c = 0; c < 3; ++c) x.t.wedge[c] = was.wedge[(c + at_s) % 3];
+        x.turn = uint8_t(at_s);
+        x.regular = true;
+        x.t_follows = wedge_at[x.t.wedge[1]] == t_id;
+      }
+      tris.push_back(x);
+    }
+    const bool swap = nt == 2 && tris[0].regular && tris[1].regular && !tris[0].t_follows && tris[1].t_follows;
+    for (uint32_t j = 0; j < nt; ++j) {
+      const Turned& x = tris[swap ? 1 - j : j];
+      tri_map[T0 + s.triangles_begin + (swap ? 1 - j : j)] = next_tri++;
+      turn[T0 + out.new_triangles.size()] = x.turn;
+      out.new_triangles.push_back(x.t);
     }
     o.triangles_end = uint32_t(out.new_triangles.size());
     o.corners_begin = uint32_t(out.moved_corners.size());
     for (uint32_t i = s.corners_begin; i < s.corners_end; ++i) {
       const MovedCorner& m = pm.moved_corners[i];
-      out.moved_corners.push_back({tri_map[m.corner / 3] * 3 + m.corner % 3, wedge_map[m.wedge]});
+      const uint32_t tri = tri_map[m.corner / 3];
+      out.moved_corners.push_back({tri * 3 + (m.corner % 3 + 3 - turn[tri]) % 3, wedge_map[m.wedge]});
     }
     o.corners_end = uint32_t(out.moved_corners.size());
     o.updates_begin = uint32_t(out.wedge_updates.size());
@@ -344,7 +382,10 @@ std::vector<size_t> group_splits(ProgressiveMesh& pm, size_t group) {
       out.wedge_updates.push_back({wedge_map[pm.wedge_updates[i].wedge], row(pm.wedge_updates[i].attributes)});
     o.updates_end = uint32_t(out.wedge_updates.size());
     o.moves_begin = uint32_t(out.wedge_moves.size());
-    for (uint32_t i = s.moves_begin; i < s.moves_end; ++i) out.wedge_moves.push_back(wedge_map[pm.wedge_moves[i]]);
+    for (uint32_t i = s.moves_begin; i < s.moves_end; ++i) {
+      out.wedge_moves.push_back(wedge_map[pm.wedge_moves[i]]);
+      wedge_at[out.wedge_moves.back()] = t_id;
+    }
     o.moves_end = uint32_t(out.wedge_moves.size());
     out.splits.push_back(o);
   }

@@ -144,11 +144,15 @@ void make_levels(ProgressiveMesh& pm, const std::vector<size_t>& extra);
 // (proto/FORMAT.md 4.3). A split stays after every split of its run that created an element it
 // names (a position, wedge or triangle) or that wrote a value it writes too (a position, a
 // corner, a wedge's attributes or place); writes are absolute, so splits that share neither
-// commute. New elements are renumbered in the new order. The mesh at every run's end is the
-// same as before (the same triangles, positions, wedges and values; new ones under other ids),
-// so every level keeps its mesh; inside a run, a prefix may hold some of the run's finer splits
-// before coarser ones. Every split of a run takes the run's first (largest) error, so errors
-// stay non-increasing. Returns the runs' ends (ascending, the last is pm.splits.size()); `group`
+// commute. New elements are renumbered in the new order. Also, every new triangle with one
+// corner at s and one at t is turned to start at s (the same triangle: its winding is kept),
+// and of a split's two such triangles the one where t follows s comes first, so that the wire
+// format's slot and winding symbols (FORMAT.md 4.3, "New triangle") are nearly always the same.
+// The mesh at every run's end is the same as before (the same triangles up to where their
+// corners start, the same positions, wedges and values; new ones under other ids), so every
+// level keeps its mesh; inside a run, a prefix may hold some of the run's finer splits before
+// coarser ones. Every split of a run takes the run's first (largest) error, so errors stay
+// non-increasing. Returns the runs' ends (ascending, the last is pm.splits.size()); `group`
 // < 2 leaves pm as it is and returns nothing. O(rows log group) time, O(rows) memory.
 std::vector<size_t> group_splits(ProgressiveMesh& pm, size_t group);
 

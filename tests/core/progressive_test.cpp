@@ -105,8 +105,9 @@ TEST(Progressive, RefineThenCoarsenRestoresIdenticalBuffersAndStepSizeDoesNotMat
 }
 
 // core::group_splits: the mesh at the end of every run (so at every level) is the one the
-// decimator's order gives, every prefix refines, errors stay non-increasing, and the split
-// vertices climb from one split to the next far more often than in the decimator's order.
+// decimator's order gives (triangles compared up to where their corners start), every prefix
+// refines, errors stay non-increasing, the split vertices climb from one split to the next far
+// more often than in the decimator's order, and every new triangle s-t-x starts at s.
 TEST(Progressive, GroupedSplitsKeepEveryRunsMeshAndClimbInVertexOrder) {
   for (auto& [name, a] : inputs()) {
     SCOPED_TRACE(name);
@@ -125,9 +126,33 @@ TEST(Progressive, GroupedSplitsKeepEveryRunsMeshAndClimbInVertexOrder) {
     // the same mesh at (a sample of) the runs' ends, refining both records one split at a time
     core::RenderMesh want = core::render_base(pm), got = core::render_base(g);
     const size_t every = std::max<size_t>(1, ends.size() / 40);
-    size_t checked = 0;
+    size_t checked = 0, turned = 0;
     for (size_t i = 0; i < ends.size(); ++i) {
       while (got.splits_applied < ends[i]) {
+        // a new triangle with one corner at s and one at t starts at s, and of two such the one
+        // where t follows s comes first
+        const core::VertexSplit& sp = g.splits[got.splits_applied];
+        const uint32_t t_id = uint32_t(g.base.mesh.position_count() + got.splits_applied);
+        auto position_of = [&](uint32_t w) {
+          return w < got.wedge_position.size() ? got.wedge_position[w]
+                                               : g.new_wedges[w - g.base.mesh.wedge_count()].position;
+        };
+        int regular = 0, follows_first = -1;
+        for (uint32_t r = sp.triangles_begin; r < sp.triangles_end; ++r) {
+          const auto& w = g.new_triangles[r].wedge;
+          int n_s = 0, n_t = 0;
+          for (uint32_t x : w) n_s += position_of(x) == sp.vertex, n_t += position_of(x) == t_id;
+          if (n_s != 1 || n_t != 1) continue;
+          ++regular;
+          ASSERT_EQ(position_of(w[0]), sp.vertex) << "split " << got.splits_applied;
+          const bool follows = position_of(w[1]) == t_id;
+          if (r == sp.triangles_begin) {
+            follows_first = follows;
+          } else if (sp.triangles_end - sp.triangles_begin == 2 && follows_first == 0) {
+            EXPECT_FALSE(follows) << "split " << got.splits_applied;
+          }
+        }
+        turned += regular;
         ASSERT_TRUE(core::refine(got, g, 1).is_ok()) << "split " << got.splits_applied;
         ASSERT_TRUE(core::refine(want, pm, 1).is_ok());
       }
@@ -138,6 +163,7 @@ TEST(Progressive, GroupedSplitsKeepEveryRunsMeshAndClimbInVertexOrder) {
       ++checked;
     }
     EXPECT_GE(checked, std::min<size_t>(ends.size(), 40));
+    EXPECT_GT(turned, n) << "most splits add two triangles s-t-x";
     Asset full = core::level(g, n);
     EXPECT_TRUE(test::canonical_triangles(full.mesh) == test::canonical_triangles(a.mesh)) << "full level differs from the input";
     size_t climbs = 0, climbs_before = 0;
