@@ -192,7 +192,7 @@ Result<ProgressiveMesh> build_progressive(const Asset& input, const ProgressiveO
 
 std::vector<size_t> group_splits(ProgressiveMesh& pm, size_t group) {
   const size_t n = pm.splits.size();
-  if (group < 2 || n < 2) return {};
+  if (group < 2 || n < 2 || !verify_splits(pm).is_ok()) return {};
   const Mesh& B = pm.base.mesh;
   const uint32_t P0 = uint32_t(B.position_count()), T0 = uint32_t(B.triangle_count()), W0 = uint32_t(B.wedge_count());
   const uint32_t NT = uint32_t(pm.new_triangles.size()), NW = uint32_t(pm.new_wedges.size());

@@ -153,7 +153,8 @@ void make_levels(ProgressiveMesh& pm, const std::vector<size_t>& extra);
 // level keeps its mesh; inside a run, a prefix may hold some of the run's finer splits before
 // coarser ones. Every split of a run takes the run's first (largest) error, so errors stay
 // non-increasing. Returns the runs' ends (ascending, the last is pm.splits.size()); `group`
-// < 2 leaves pm as it is and returns nothing. O(rows log group) time, O(rows) memory.
+// < 2, or a record that verify_splits() (core/refine.h) refuses, leaves pm as it is and returns
+// nothing. O(rows log group) time, O(rows) memory.
 std::vector<size_t> group_splits(ProgressiveMesh& pm, size_t group);
 
 // The mesh with the first k splits applied, as an asset the exporter writes (materials etc. of

@@ -5,6 +5,7 @@
 #include <regex>
 
 #include "core/io/image_preview.h"
+#include "core/refine.h"
 #include "proto/codec_internal.h"
 
 namespace veneer::proto {
@@ -51,6 +52,7 @@ Result<Encoded> encode(const core::ProgressiveMesh& pm, const EncodeOptions& o) 
   const Quantization& q = enc.quantization;
   enc.quantized = quantize(pm, q);
   core::ProgressiveMesh& qpm = enc.quantized;
+  if (Status v = core::verify_splits(qpm); !v.is_ok()) return invalid_input("the progressive mesh is inconsistent: " + v.message());
   core::group_splits(qpm, o.group_splits);
   auto base = encode_base(qpm, q, o.draco_speed);
   if (!base) return base.status();

@@ -134,6 +134,46 @@ TEST(Proto, Version3CodesAttributesAndNewTrianglesInFewerBitsThanVersion2) {
   }
 }
 
+// 4.0: the encoder regroups the splits (core::group_splits) and codes each split vertex as a
+// step up from the previous one. On the regrouped record the vertex field costs less than 3.0's
+// uniform ids, and the served stream is smaller than that of the decimator's order.
+TEST(Proto, Version4CodesTheRegroupedVerticesInFewerBits) {
+  for (auto& [name, a] : inputs(true)) {
+    SCOPED_TRACE(name);
+    core::ProgressiveMesh pm = build(a);
+    proto::EncodeOptions grouped, kept;
+    kept.group_splits = 0;
+    auto g = proto::encode(pm, grouped), k = proto::encode(pm, kept);
+    ASSERT_TRUE(g.is_ok() && k.is_ok());
+    proto::BatchStats v3 = proto::measure_batches(g->quantized, g->quantization, 3);
+    proto::BatchStats v4 = proto::measure_batches(g->quantized, g->quantization, 4);
+    ASSERT_GT(v4.splits, 0u);
+    auto bytes = [](const proto::Encoded& e) {
+      size_t n = 0;
+      for (const auto& b : e.batches) n += b.size();
+      return n;
+    };
+    std::printf("%-60s vertex bits per split: 3.0 %.1f, 4.0 %.1f; batch bytes: decimator's order %zu, regrouped %zu\n",
+                name.c_str(), v3.bits_vertex / double(v3.splits), v4.bits_vertex / double(v4.splits), bytes(*k), bytes(*g));
+    EXPECT_LT(v4.bits_vertex, 0.8 * v3.bits_vertex);
+    EXPECT_LT(bytes(*g), bytes(*k));
+    EXPECT_EQ(g->quantized.splits.size(), k->quantized.splits.size());
+    for (size_t i = 0; i < g->quantized.levels.size(); ++i) EXPECT_EQ(g->quantized.levels[i].faces, k->quantized.levels[i].faces);
+  }
+}
+
+// encode() refuses a record whose splits name indices past what they see, before coding it.
+TEST(Proto, AnInconsistentRecordIsRefusedNotEncoded) {
+  core::ProgressiveMesh pm = build(test::make_grid(12));
+  ASSERT_GT(pm.splits.size(), 10u);
+  pm.splits[5].vertex = uint32_t(pm.base.mesh.position_count() + 100);
+  pm.verified_splits = 0;
+  auto enc = proto::encode(pm, {});
+  ASSERT_FALSE(enc.is_ok());
+  EXPECT_EQ(enc.status().code(), StatusCode::kInvalidInput) << enc.status().to_string();
+  EXPECT_NE(enc.status().message().find("split 5"), std::string::npos) << enc.status().message();
+}
+
 // A split at a vertex of valence ~100: the corner list C, the third-corner list and the chart's
 // loop run long (past the short-list paths of the coder), and still decode to core's buffers.
 TEST(Proto, ASplitAtAVertexOfHighValenceDecodesExactly) {
