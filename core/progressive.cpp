@@ -198,17 +198,16 @@ std::vector<size_t> group_splits(ProgressiveMesh& pm, size_t group) {
   const uint32_t NT = uint32_t(pm.new_triangles.size()), NW = uint32_t(pm.new_wedges.size());
   const size_t stride = pm.attribute_stride;
 
-  // the runs: cut at every level, then into equal pieces of at most `group`
+  // the runs: cut at every level; a run starting at split k is at most max(16, k / 8) long, and
+  // at most `group`, so that a prefix inside a run lacks little of the detail it already has
   std::vector<size_t> cuts = {0, n};
   for (const Level& l : pm.levels)
     if (l.splits > 0 && l.splits < n) cuts.push_back(l.splits);
   std::sort(cuts.begin(), cuts.end());
   cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
   std::vector<size_t> runs;
-  for (size_t c = 0; c + 1 < cuts.size(); ++c) {
-    const size_t len = cuts[c + 1] - cuts[c], pieces = (len + group - 1) / group;
-    for (size_t k = 0; k < pieces; ++k) runs.push_back(cuts[c] + len * k / pieces);
-  }
+  for (size_t c = 0; c + 1 < cuts.size(); ++c)
+    for (size_t k = cuts[c]; k < cuts[c + 1]; k += std::min(group, std::max<size_t>(16, k / 8))) runs.push_back(k);
   runs.push_back(n);
 
   // which split created each new triangle and wedge (old ids)

@@ -138,10 +138,12 @@ ProgressiveMesh progressive_from(const Asset& input, const DecimateResult& resul
 // has both, on the same mesh).
 void make_levels(ProgressiveMesh& pm, const std::vector<size_t>& extra);
 
-// Puts the splits of every run of at most `group` consecutive splits (runs never cross a level
-// of pm.levels) in ascending order of their vertex s, as far as the splits' dependencies allow,
-// so that the wire format can code each vertex as a short step from the previous one
-// (proto/FORMAT.md 4.3). A split stays after every split of its run that created an element it
+// Puts the splits of every run of consecutive splits in ascending order of their vertex s, as
+// far as the splits' dependencies allow, so that the wire format can code each vertex as a
+// short step from the previous one (proto/FORMAT.md 4.3). Runs never cross a level of
+// pm.levels, and a run that starts at split k is at most max(16, k / 8) and at most `group`
+// long, so that a prefix inside a run lacks little of the detail it holds (a run of 512 near a
+// coarse base would double it). A split stays after every split of its run that created an element it
 // names (a position, wedge or triangle) or that wrote a value it writes too (a position, a
 // corner, a wedge's attributes or place); writes are absolute, so splits that share neither
 // commute. New elements are renumbered in the new order. Also, every new triangle with one

@@ -120,6 +120,11 @@ TEST(Progressive, GroupedSplitsKeepEveryRunsMeshAndClimbInVertexOrder) {
     EXPECT_EQ(ends.back(), n);
     EXPECT_EQ(g.verified_splits, n) << "the regrouped record is consistent";
     for (size_t i = 0, at = 0; i < ends.size(); at = ends[i++]) EXPECT_LE(ends[i] - at, group);
+    // and a run from split k is at most max(16, k / 8) long, even with groups of 512
+    core::ProgressiveMesh wide = pm;
+    const std::vector<size_t> wide_ends = core::group_splits(wide, 512);
+    for (size_t i = 0, at = 0; i < wide_ends.size(); at = wide_ends[i++])
+      EXPECT_LE(wide_ends[i] - at, std::min<size_t>(512, std::max<size_t>(16, at / 8))) << "run from " << at;
     for (const core::Level& l : pm.levels)
       EXPECT_TRUE(std::binary_search(ends.begin(), ends.end(), l.splits) || l.splits == 0) << "level " << l.name;
     for (size_t i = 1; i < n; ++i) ASSERT_LE(g.splits[i].error, g.splits[i - 1].error) << "split " << i;
