@@ -3,7 +3,8 @@
 //   other attributes, error); the whole progressive stream (base + batches) against Draco
 //   single-rate (edgebreaker, speed 5) of the full mesh at the same quantization; and the
 //   client's work timed apart: the base, the batches' decode, refine, and all of it.
-//   usage: bench_proto [--reps N] [MODEL...]   (default: 5 timed passes of the shared furniture set)
+//   usage: bench_proto [--reps N] [--group N] [MODEL...]   (default: 5 timed passes of the shared
+//   furniture set; --group: EncodeOptions::group_splits, 0 keeps the decimator's order)
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
