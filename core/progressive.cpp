@@ -190,16 +190,13 @@ Result<ProgressiveMesh> build_progressive(const Asset& input, const ProgressiveO
   return pm;
 }
 
-std::vector<size_t> group_splits(ProgressiveMesh& pm, size_t group) {
-  const size_t n = pm.splits.size();
-  if (group < 2 || n < 2 || !verify_splits(pm).is_ok()) return {};
-  const Mesh& B = pm.base.mesh;
-  const uint32_t P0 = uint32_t(B.position_count()), T0 = uint32_t(B.triangle_count()), W0 = uint32_t(B.wedge_count());
-  const uint32_t NT = uint32_t(pm.new_triangles.size()), NW = uint32_t(pm.new_wedges.size());
-  const size_t stride = pm.attribute_stride;
+namespace {
 
-  // the runs: cut at every level; a run starting at split k is at most max(16, k / 8) long, and
-  // at most `group`, so that a prefix inside a run lacks little of the detail it already has
+// group_splits' runs: the first split of each, then n. Cut at every level; a run starting at
+// split k is at most max(16, k / 8) long, and at most `group`, so that a prefix inside a run
+// lacks little of the detail it already has.
+std::vector<size_t> run_starts(const ProgressiveMesh& pm, size_t group) {
+  const size_t n = pm.splits.size();
   std::vector<size_t> cuts = {0, n};
   for (const Level& l : pm.levels)
     if (l.splits > 0 && l.splits < n) cuts.push_back(l.splits);
@@ -209,7 +206,17 @@ std::vector<size_t> group_splits(ProgressiveMesh& pm, size_t group) {
   for (size_t c = 0; c + 1 < cuts.size(); ++c)
     for (size_t k = cuts[c]; k < cuts[c + 1]; k += std::min(group, std::max<size_t>(16, k / 8))) runs.push_back(k);
   runs.push_back(n);
+  return runs;
+}
 
+// group_splits' order: the old index of the split placed at each place. Inside each run, among
+// the splits whose predecessors (see group_splits) are placed, the one whose vertex has the
+// smallest new id at or above the last one's, else the smallest. `pm` must verify.
+std::vector<uint32_t> vertex_order(const ProgressiveMesh& pm, const std::vector<size_t>& runs) {
+  const size_t n = pm.splits.size();
+  const Mesh& B = pm.base.mesh;
+  const uint32_t P0 = uint32_t(B.position_count()), T0 = uint32_t(B.triangle_count()), W0 = uint32_t(B.wedge_count());
+  const uint32_t NT = uint32_t(pm.new_triangles.size()), NW = uint32_t(pm.new_wedges.size());
   // which split created each new triangle and wedge (old ids)
   std::vector<uint32_t> tri_split(NT), wedge_split(NW);
   for (uint32_t i = 0; i < n; ++i) {
@@ -219,7 +226,7 @@ std::vector<size_t> group_splits(ProgressiveMesh& pm, size_t group) {
   }
   // the last split (old index) that wrote each position, corner and wedge
   std::vector<uint32_t> wrote_position(P0 + n, kNone), wrote_corner(3 * size_t(T0 + NT), kNone), wrote_wedge(W0 + NW, kNone);
-  std::vector<uint32_t> position_map(P0 + n);  // old id -> new id
+  std::vector<uint32_t> position_map(P0 + n);  // old id -> new id, as the splits are placed
   for (uint32_t p = 0; p < P0; ++p) position_map[p] = p;
   std::vector<uint32_t> order;
   order.reserve(n);
@@ -290,7 +297,25 @@ std::vector<size_t> group_splits(ProgressiveMesh& pm, size_t group) {
         if (--waiting[j - a] == 0) make_ready(j);
     }
   }
+  return order;
+}
+
+}  // namespace
+
+std::vector<size_t> group_splits(ProgressiveMesh& pm, size_t group) {
+  const size_t n = pm.splits.size();
+  if (group < 2 || n < 2 || !verify_splits(pm).is_ok()) return {};
+  const Mesh& B = pm.base.mesh;
+  const uint32_t P0 = uint32_t(B.position_count()), T0 = uint32_t(B.triangle_count()), W0 = uint32_t(B.wedge_count());
+  const uint32_t NT = uint32_t(pm.new_triangles.size()), NW = uint32_t(pm.new_wedges.size());
+  const size_t stride = pm.attribute_stride;
+
+  std::vector<size_t> runs = run_starts(pm, group);
+  const std::vector<uint32_t> order = vertex_order(pm, runs);
   if (order.size() != n) return {};  // cannot happen: the dependencies point backwards only
+  std::vector<uint32_t> position_map(P0 + n);  // old id -> new id
+  for (uint32_t p = 0; p < P0; ++p) position_map[p] = p;
+  for (uint32_t k = 0; k < n; ++k) position_map[P0 + order[k]] = P0 + k;
 
   // the rows in the new order, every id renumbered
   ProgressiveMesh out;
@@ -396,7 +421,7 @@ std::vector<size_t> group_splits(ProgressiveMesh& pm, size_t group) {
   pm.wedge_moves = std::move(out.wedge_moves);
   pm.attributes = std::move(out.attributes);
   pm.verified_splits = 0;
-  (void)verify_splits(pm);
+  (void)verify_splits(pm);  // our own rows: a failure would be a bug, and leaves them to refine()
   for (Level& l : pm.levels) {  // the same meshes; their counts follow the new rows
     l.faces = pm.faces_at(l.splits);
     l.wedges = pm.wedges_at(l.splits);

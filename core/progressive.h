@@ -143,10 +143,10 @@ void make_levels(ProgressiveMesh& pm, const std::vector<size_t>& extra);
 // short step from the previous one (proto/FORMAT.md 4.3). Runs never cross a level of
 // pm.levels, and a run that starts at split k is at most max(16, k / 8) and at most `group`
 // long, so that a prefix inside a run lacks little of the detail it holds (a run of 512 near a
-// coarse base would double it). A split stays after every split of its run that created an element it
-// names (a position, wedge or triangle) or that wrote a value it writes too (a position, a
-// corner, a wedge's attributes or place); writes are absolute, so splits that share neither
-// commute. New elements are renumbered in the new order. Also, every new triangle with one
+// coarse base would double it). A split stays after every split of its run that created an
+// element it names (a position, wedge or triangle) or that wrote a value it writes too (a
+// position, a corner, a wedge's attributes or place); writes are absolute, so splits that share
+// neither commute. New elements are renumbered in the new order. Also, every new triangle with one
 // corner at s and one at t is turned to start at s (the same triangle: its winding is kept),
 // and of a split's two such triangles the one where t follows s comes first, so that the wire
 // format's slot and winding symbols (FORMAT.md 4.3, "New triangle") are nearly always the same.

@@ -74,8 +74,9 @@ struct EncodeOptions {
   int color_bits = 8;
   size_t batch_bytes = 32 * 1024;  // cut a batch once it reaches about this size...
   bool cut_at_levels = true;       // ...and at every level of the level table
-  // Reorder the splits in runs of this many (core::group_splits), so that their vertices come
-  // in ascending order and cost a short step each (version 4); 0 or 1 keeps the record's order.
+  // Reorder the splits in runs of at most this many (core::group_splits, which also keeps runs
+  // short near the base), so that their vertices come in ascending order and cost a short step
+  // each (version 4); 0 or 1 keeps the record's order.
   size_t group_splits = 512;
   int draco_speed = 5;
   std::string model_id;            // written into the manifest
