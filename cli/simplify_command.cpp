@@ -124,7 +124,7 @@ int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o)
 }  // namespace
 
 int run_simplify(int argc, char** argv) {
-  const std::vector<std::string> flags = {"paper", "help", "json", "draco", "eval", "late-reshape"};
+  const std::vector<std::string> flags = {"paper", "help", "json", "draco", "eval", "late-reshape", "flat-textures"};
   Args args(argc, argv, flags);
   if (args.has("help") || args.positional().size() != 2 ||
       (!args.has("faces") && !args.has("ratio") && !args.has("levels"))) {
@@ -142,6 +142,8 @@ int run_simplify(int argc, char** argv) {
                  "  --max-normal-angle DEG  largest face-normal turn per collapse (default 80)\n"
                  "  --texture-weight W  default mode: weight of the texture-slide term in the ranking\n"
                  "                  (default 0.3; 0 ranks by geometry alone)\n"
+                 "  --flat-textures default mode: every material's texture slides weigh the same, instead\n"
+                 "                  of by the contrast of its base colour texture\n"
                  "  --normal-weight W   default mode: weight of the normal-turn term (default 0.003)\n"
                  "  --late-reshape  default mode: re-shape seams (stage 4) only when no other collapse\n"
                  "                  is left, instead of in the shared queue at its price\n"
@@ -156,7 +158,7 @@ int run_simplify(int argc, char** argv) {
     return args.has("help") ? 0 : 2;
   }
   for (const auto& u : args.unknown({"paper", "help", "json", "draco", "faces", "ratio", "lambda", "alpha", "epsilon",
-                                     "weight", "max-normal-angle", "texture-weight", "normal-weight", "late-reshape", "texture", "levels", "eval",
+                                     "weight", "max-normal-angle", "texture-weight", "normal-weight", "late-reshape", "flat-textures", "texture", "levels", "eval",
                                      "drop-parts-below"})) {
     std::fprintf(stderr, "veneer simplify: unknown option --%s\n", u.c_str());
     return 2;
@@ -206,6 +208,7 @@ int run_simplify(int argc, char** argv) {
   o.texture_weight = *texture_weight;
   o.normal_weight = *normal_weight;
   o.early_reshape = !args.has("late-reshape");
+  o.texture_contrast = !args.has("flat-textures");
   o.drop_parts_below = *drop_below;
   o.weight = weight == "area" ? core::DecimateOptions::Weight::kArea : core::DecimateOptions::Weight::kUniform;
 

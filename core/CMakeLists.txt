@@ -12,6 +12,7 @@ add_library(veneer_core STATIC
   io/image_info.cpp
   io/image_preview.cpp
   decimate.cpp
+  texture_contrast.cpp
   progressive.cpp
   refine.cpp
   render/raster.cpp

@@ -20,6 +20,7 @@
 #include <limits>
 
 #include "core/mesh_query.h"
+#include "core/texture_contrast.h"
 
 namespace veneer::core {
 namespace {
@@ -216,6 +217,7 @@ class Decimator {
  public:
   Decimator(Mesh mesh, const DecimateOptions& o) : opt_(o), mesh_(std::move(mesh)) {
     separate_parts_at_nonmanifold_edges(mesh_);
+    for (double w : o.material_texture_weight) material_tw_.push_back(o.texture_weight * (std::isfinite(w) && w > 0 ? w : 0.0));
   }
 
   Status run(DecimateResult* out);
@@ -308,6 +310,10 @@ class Decimator {
 
   const DecimateOptions& opt_;
   Mesh mesh_;
+  std::vector<double> material_tw_;  // texture_weight times each material's factor
+  double texture_weight_of(uint32_t material) const {
+    return material < material_tw_.size() ? material_tw_[material] : opt_.texture_weight;
+  }
   std::vector<Corners> tpos_;
   // per-position triangle lists in one pool, each in a block [owner, room, triangles...]: a list
   // that outgrows its room moves to the end (its old block is marked kNone), and the pool is
@@ -823,6 +829,7 @@ double Decimator::attribute_cost(const Candidate& c) const {
     V3 q[3];
     uint32_t w[3];
     double a3;  // twice the area
+    double tw;  // its material's texture weight
   };
   Face faces[64];
   size_t nf = 0;
@@ -841,6 +848,7 @@ double Decimator::attribute_cost(const Candidate& c) const {
       f.q[k] = (tp[k] == u || tp[k] == v) ? c.pos : v3(mesh_.positions[tp[k]]);
     }
     f.a3 = length(cross(f.q[1] - f.q[0], f.q[2] - f.q[0]));
+    f.tw = texture_weight_of(mesh_.triangle_material[t]);
     if (f.a3 > 0) ++nf;
   };
   for (uint32_t t : tris(u)) add(t);
@@ -876,7 +884,7 @@ double Decimator::attribute_cost(const Candidate& c) const {
       if (auv > 0) {
         const double su = bw[0] * tu[0] + bw[1] * tu[1] + bw[2] * tu[2] - mesh_.uv[0][w_old][0];
         const double sv = bw[0] * tv[0] + bw[1] * tv[1] + bw[2] * tv[2] - mesh_.uv[0][w_old][1];
-        cost += opt_.texture_weight * (su * su + sv * sv) * (f.a3 / auv);
+        cost += f.tw * (su * su + sv * sv) * (f.a3 / auv);
       }
     }
     if (use_normal) {
@@ -1619,6 +1627,11 @@ Status check_options(const DecimateOptions& o) {
   return Status::ok();
 }
 
+// Whether decimate() weighs the texture slides by the input's textures.
+bool wants_contrast(const DecimateOptions& o) {
+  return !o.paper && o.texture_contrast && o.texture_weight > 0 && o.material_texture_weight.empty();
+}
+
 // The run on `mesh` (the input's, copied or moved in); `rest` is the input without its mesh.
 Result<DecimateResult> run_decimator(Mesh mesh, Asset rest, const DecimateOptions& options) {
   DecimateResult r;
@@ -1640,14 +1653,26 @@ Result<DecimateResult> run_decimator(Mesh mesh, Asset rest, const DecimateOption
 Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& options) {
   if (Status st = check_options(options); !st.is_ok()) return st;
   if (Status st = check_input(input.mesh); !st.is_ok()) return st;
+  if (wants_contrast(options)) {
+    DecimateOptions o = options;
+    o.material_texture_weight = texture_contrast(input);
+    return run_decimator(input.mesh, without_mesh(input), o);
+  }
   return run_decimator(input.mesh, without_mesh(input), options);
 }
 
 Result<DecimateResult> decimate(Asset&& input, const DecimateOptions& options) {
   if (Status st = check_options(options); !st.is_ok()) return st;
   if (Status st = check_input(input.mesh); !st.is_ok()) return st;
+  std::vector<double> contrast;
+  if (wants_contrast(options)) contrast = texture_contrast(input);
   Mesh mesh = std::move(input.mesh);
   input.mesh = Mesh{};
+  if (!contrast.empty()) {
+    DecimateOptions o = options;
+    o.material_texture_weight = std::move(contrast);
+    return run_decimator(std::move(mesh), std::move(input), o);
+  }
   return run_decimator(std::move(mesh), std::move(input), options);
 }
 

@@ -43,7 +43,7 @@ Result<Pixels> decode_png(const std::vector<uint8_t>& bytes, const PreviewOption
   if (!png_image_begin_read_from_memory(&r.image, bytes.data(), bytes.size())) return corrupt("PNG header does not parse");
   const uint64_t w = r.image.width, h = r.image.height;
   if (w == 0 || h == 0) return corrupt("PNG has no pixels");
-  if (std::max(w, h) <= uint64_t(o.max_side)) {
+  if (too_small && std::max(w, h) <= uint64_t(o.max_side)) {
     *too_small = true;
     return Pixels{};
   }
@@ -74,7 +74,7 @@ Result<Pixels> decode_jpeg(const std::vector<uint8_t>& bytes, const PreviewOptio
   if (bytes.size() > 0xffffffffu || tjDecompressHeader3(tj.h, bytes.data(), (unsigned long)bytes.size(), &w, &h, &subsamp, &space) != 0 ||
       w <= 0 || h <= 0)
     return corrupt("JPEG header does not parse");
-  if (std::max(w, h) <= o.max_side) {
+  if (too_small && std::max(w, h) <= o.max_side) {
     *too_small = true;
     return Pixels{};
   }
@@ -123,15 +123,65 @@ Status encode_png(const Pixels& p, std::vector<uint8_t>* out) {
   return Status::ok();
 }
 
-}  // namespace
+// `src` box-filtered to dst_w x dst_h (alpha, if any, as stb's alpha channel).
+Result<Pixels> resize(const Pixels& src, int dst_w, int dst_h) {
+  const int n = src.channels;
+  Pixels small;
+  small.width = dst_w;
+  small.height = dst_h;
+  small.channels = n;
+  small.data.resize(size_t(dst_w) * size_t(dst_h) * size_t(n));
+  const int alpha = n == 2 ? 1 : n == 4 ? 3 : STBIR_ALPHA_CHANNEL_NONE;
+  if (!stbir_resize_uint8_generic(src.data.data(), src.width, src.height, 0, small.data.data(), dst_w, dst_h, 0, n, alpha, 0,
+                                  STBIR_EDGE_CLAMP, STBIR_FILTER_BOX, STBIR_COLORSPACE_LINEAR, nullptr))
+    return internal_error("image resize failed");
+  return small;
+}
 
-Result<Preview> make_preview(const Image& source, const PreviewOptions& options) {
+Result<Pixels> decode(const Image& source, const PreviewOptions& options, bool* too_small) {
   const std::string mime = sniff_image_mime(source.bytes, source.mime_type);
   if (mime != "image/png" && mime != "image/jpeg")
     return Status(StatusCode::kUnsupportedFormat, "no preview of " + (mime.empty() ? std::string("an unknown format") : mime));
   if (options.max_side < 1) return invalid_input("preview size must be at least one pixel");
+  return mime == "image/png" ? decode_png(source.bytes, options, too_small) : decode_jpeg(source.bytes, options, too_small);
+}
+
+}  // namespace
+
+Result<DecodedImage> decode_rgba(const Image& source, int max_side, uint64_t max_source_pixels) {
+  PreviewOptions o;
+  o.max_side = max_side;
+  o.max_source_pixels = max_source_pixels;
+  auto decoded = decode(source, o, nullptr);
+  if (!decoded.is_ok()) return decoded.status();
+  Pixels* p = &*decoded;
+  Pixels small;
+  if (std::max(p->width, p->height) > max_side) {
+    const double scale = double(max_side) / double(std::max(p->width, p->height));
+    auto r = resize(*p, std::max(1, int(std::lround(p->width * scale))), std::max(1, int(std::lround(p->height * scale))));
+    if (!r.is_ok()) return r.status();
+    small = std::move(*r);
+    p = &small;
+  }
+  DecodedImage out;
+  out.width = p->width;
+  out.height = p->height;
+  out.rgba.resize(size_t(p->width) * size_t(p->height) * 4);
+  const int n = p->channels;
+  for (size_t i = 0, count = size_t(p->width) * size_t(p->height); i < count; ++i) {
+    const uint8_t* s = &p->data[i * size_t(n)];
+    uint8_t* d = &out.rgba[i * 4];
+    d[0] = s[0];
+    d[1] = n >= 3 ? s[1] : s[0];
+    d[2] = n >= 3 ? s[2] : s[0];
+    d[3] = n == 4 ? s[3] : n == 2 ? s[1] : 255;
+  }
+  return out;
+}
+
+Result<Preview> make_preview(const Image& source, const PreviewOptions& options) {
   bool too_small = false;
-  auto decoded = mime == "image/png" ? decode_png(source.bytes, options, &too_small) : decode_jpeg(source.bytes, options, &too_small);
+  auto decoded = decode(source, options, &too_small);
   if (!decoded.is_ok()) return decoded.status();
   if (too_small) return Status(StatusCode::kUnsupportedFormat, "image is no larger than its preview would be");
   Pixels& src = *decoded;
@@ -143,16 +193,11 @@ Result<Preview> make_preview(const Image& source, const PreviewOptions& options)
   out.source_height = h;
   out.width = std::max(1, int(std::lround(w * scale)));
   out.height = std::max(1, int(std::lround(h * scale)));
-  Pixels small;
-  small.width = out.width;
-  small.height = out.height;
-  small.channels = n;
-  small.data.resize(size_t(out.width) * size_t(out.height) * size_t(n));
-  const int alpha = n == 2 ? 1 : n == 4 ? 3 : STBIR_ALPHA_CHANNEL_NONE;
-  if (!stbir_resize_uint8_generic(src.data.data(), w, h, 0, small.data.data(), out.width, out.height, 0, n, alpha, 0, STBIR_EDGE_CLAMP,
-                                  STBIR_FILTER_BOX, STBIR_COLORSPACE_LINEAR, nullptr))
-    return internal_error("image resize failed");
+  auto resized = resize(src, out.width, out.height);
+  if (!resized.is_ok()) return resized.status();
+  Pixels& small = *resized;
   src.data = {};
+  const int alpha = n == 2 ? 1 : n == 4 ? 3 : STBIR_ALPHA_CHANNEL_NONE;
 
   bool opaque = true;
   if (alpha != STBIR_ALPHA_CHANNEL_NONE)

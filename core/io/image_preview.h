@@ -33,4 +33,14 @@ struct Preview {
 // kInvalidInput for max_side < 1.
 Result<Preview> make_preview(const Image& source, const PreviewOptions& options = {});
 
+// `source` decoded as above into 8-bit RGBA (grey expanded, alpha 255 where the image has none)
+// and, when its longer side is above max_side, box-filtered down to it (the aspect ratio kept).
+// For reading a texture's content (texture_contrast()); the same errors as make_preview but
+// none for a small image.
+struct DecodedImage {
+  int width = 0, height = 0;
+  std::vector<uint8_t> rgba;  // width * height * 4, rows top to bottom
+};
+Result<DecodedImage> decode_rgba(const Image& source, int max_side, uint64_t max_source_pixels = uint64_t(1) << 26);
+
 }  // namespace veneer::core

@@ -10,16 +10,19 @@ namespace veneer::test {
 using nlohmann::json;
 
 std::vector<uint8_t> checker_png(int w, int h, int cells) {
+  return rgba_png(w, h, [&](int x, int y, uint8_t* p) {
+    bool on = ((x * cells / w) + (y * cells / h)) % 2;
+    p[0] = on ? 230 : 40;
+    p[1] = on ? 200 : 60;
+    p[2] = on ? 60 : 180;
+    p[3] = 255;
+  });
+}
+
+std::vector<uint8_t> rgba_png(int w, int h, const std::function<void(int x, int y, uint8_t* rgba)>& rgba) {
   std::vector<uint8_t> px(size_t(w) * h * 4);
   for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      bool on = ((x * cells / w) + (y * cells / h)) % 2;
-      uint8_t* p = &px[(size_t(y) * w + x) * 4];
-      p[0] = on ? 230 : 40;
-      p[1] = on ? 200 : 60;
-      p[2] = on ? 60 : 180;
-      p[3] = 255;
-    }
+    for (int x = 0; x < w; ++x) rgba(x, y, &px[(size_t(y) * w + x) * 4]);
   std::vector<uint8_t> out;
   stbi_write_png_to_func(
       [](void* ctx, void* data, int size) {

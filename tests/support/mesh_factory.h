@@ -1,6 +1,7 @@
 // Procedural assets for unit tests, built in code (no files needed).
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,9 @@ namespace veneer::test {
 
 // A w x h RGBA PNG with a checker pattern, as encoded bytes.
 std::vector<uint8_t> checker_png(int w, int h, int cells);
+
+// A w x h RGBA PNG, pixel (x, y) from rgba(x, y) (4 bytes written).
+std::vector<uint8_t> rgba_png(int w, int h, const std::function<void(int x, int y, uint8_t* rgba)>& rgba);
 
 // Unit cube (24 wedges, 12 triangles) with a UV seam on every edge, two materials (top and
 // bottom use material 1, the sides material 0), material 0 textured with a checker PNG.
