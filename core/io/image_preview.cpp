@@ -38,6 +38,9 @@ struct PngReader {
   ~PngReader() { png_image_free(&image); }
 };
 
+// The decoders: with `too_small` (make_preview) an image no larger than max_side is not decoded
+// and sets it; without (decode_rgba) every image is, a JPEG at the smallest DCT scaling that
+// keeps max_side.
 Result<Pixels> decode_png(const std::vector<uint8_t>& bytes, const PreviewOptions& o, bool* too_small) {
   PngReader r;
   if (!png_image_begin_read_from_memory(&r.image, bytes.data(), bytes.size())) return corrupt("PNG header does not parse");
@@ -80,6 +83,17 @@ Result<Pixels> decode_jpeg(const std::vector<uint8_t>& bytes, const PreviewOptio
   }
   if (uint64_t(w) * uint64_t(h) > o.max_source_pixels) return too_big(uint64_t(w), uint64_t(h));
   if (space == TJCS_CMYK || space == TJCS_YCCK) return Status(StatusCode::kUnsupportedFormat, "no preview of a CMYK JPEG");
+  if (!too_small) {
+    int n = 0;
+    const tjscalingfactor* f = tjGetScalingFactors(&n);
+    int best_w = w, best_h = h;
+    for (int i = 0; f && i < n; ++i) {
+      const int sw = TJSCALED(w, f[i]), sh = TJSCALED(h, f[i]);
+      if (std::max(sw, sh) >= o.max_side && sw * uint64_t(sh) < best_w * uint64_t(best_h)) best_w = sw, best_h = sh;
+    }
+    w = best_w;
+    h = best_h;
+  }
   Pixels p;
   p.width = w;
   p.height = h;
