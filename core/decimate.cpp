@@ -1388,14 +1388,29 @@ Status Decimator::run(DecimateResult* out) {
   if (!opt_.paper && opt_.early_reshape) {
     // parts with few seams re-shape them last (decimate.h): each position counts for the part
     // of its first triangle
-    std::vector<uint32_t> ids(mesh_.triangle_part.begin(), mesh_.triangle_part.end());
-    std::sort(ids.begin(), ids.end());
-    ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+    // part ids are Asset::parts indices, so a table by id (an id past the triangle count, which
+    // no importer makes, takes the sorted list instead)
+    uint32_t max_id = 0;
+    for (uint32_t id : mesh_.triangle_part) max_id = std::max(max_id, id);
+    std::vector<uint32_t> ids, slot;
+    if (size_t(max_id) <= nt) {
+      slot.assign(size_t(max_id) + 1, kNone);
+      for (uint32_t id : mesh_.triangle_part) slot[id] = 0;
+      for (uint32_t id = 0; id <= max_id; ++id)
+        if (slot[id] == 0) slot[id] = uint32_t(ids.size()), ids.push_back(id);
+    } else {
+      ids.assign(mesh_.triangle_part.begin(), mesh_.triangle_part.end());
+      std::sort(ids.begin(), ids.end());
+      ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+    }
+    auto part_index = [&](uint32_t id) {
+      return slot.empty() ? uint32_t(std::lower_bound(ids.begin(), ids.end(), id) - ids.begin()) : slot[id];
+    };
     std::vector<uint32_t> part_of(np, kNone), total(ids.size(), 0), seams(ids.size(), 0);
     for (uint32_t p = 0; p < np; ++p) {
       const Tris ts = tris(p);
       if (ts.size() == 0) continue;
-      const uint32_t i = uint32_t(std::lower_bound(ids.begin(), ids.end(), mesh_.triangle_part[*ts.begin()]) - ids.begin());
+      const uint32_t i = part_index(mesh_.triangle_part[*ts.begin()]);
       part_of[p] = i;
       ++total[i];
       seams[i] += kind_[p] != kInterior;
