@@ -141,7 +141,7 @@ int run_simplify(int argc, char** argv) {
                  "  --weight W      face weight in E_shape: area (default) or uniform\n"
                  "  --max-normal-angle DEG  largest face-normal turn per collapse (default 80)\n"
                  "  --texture-weight W  default mode: weight of the texture-slide term in the ranking\n"
-                 "                  (default 0.3; 0 ranks by geometry alone)\n"
+                 "                  (default 0.2; 0 ranks by geometry alone)\n"
                  "  --flat-textures default mode: every material's texture slides weigh the same, instead\n"
                  "                  of by the contrast of its base colour texture\n"
                  "  --normal-weight W   default mode: weight of the normal-turn term (default 0.003)\n"

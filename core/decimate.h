@@ -66,16 +66,17 @@
 // moves) and the normal turn (the interpolated normal minus the wedge's own, times the face's
 // size), squared, area-weighted like E_shape and scaled by texture_weight and normal_weight.
 // Flat regions, which cost nothing geometrically, then keep the triangles their texture and
-// their soft normals need (0.3 and 0.003 measured best over the furniture set, by the geometric
-// mean of veneer eval's RMS; docs/bench/peers.md).
-// The texture slide of a face is weighed by its material's texture contrast as well
-// (core/texture_contrast.h): the mean squared luminance gradient of its base colour as seen
-// (alpha-blended materials over mid-grey), per thousandth of the diagonal, against one luma
-// level, clamped to [0.1, 10]. decimate() measures it unless texture_contrast is false or
-// material_texture_weight is given. A see-through weave then keeps its faces and a plain frame
-// from the same atlas gives them up: WickerChair at 20% 9.35 -> 8.66 unlit RMS; over the
-// furniture set at 50/20/10% the geometric mean falls 1.3% unlit, 1.1% lit (reference gradients
-// of 0.5 and 2 did worse: docs/bench/peers.md).
+// their soft normals need. The texture slide of a face is weighed by its material's texture
+// contrast as well (core/texture_contrast.h): the mean squared luminance gradient of its base
+// colour as seen (alpha-blended materials over mid-grey), per thousandth of the diagonal,
+// against one luma level, clamped to [0.1, 10]. decimate() measures it unless
+// texture_contrast is false or material_texture_weight is given. A see-through weave then keeps
+// its faces and a plain frame from the same atlas gives them up (WickerChair at 20%: 9.35 ->
+// 8.98 unlit RMS). texture_weight 0.2 and normal_weight 0.003 measured best over the furniture
+// set at 50/20/10%, by the geometric mean of veneer eval's RMS: 2.049 / 2.490 (unlit / lit)
+// with every material weighing the same and texture_weight 0.3 (the best then), 2.005 / 2.431
+// now; reference gradients of 0.5 and 2 and texture weights of 0.1, 0.15, 0.3 and 0.4 did
+// worse or no better (docs/bench/peers.md).
 // Stages 0-4 share one queue ranked by distance, so a relaxed collapse is taken exactly when it
 // is the cheapest change left. A stage 4 collapse (seam re-shaping) is priced at its distance
 // plus 0.001 times the removed vertex's share of the surface (in units of an average vertex's):
@@ -125,7 +126,7 @@ struct DecimateOptions {
   double max_normal_angle_deg = 80;  // largest turn of a face normal a collapse may cause
   // Default mode: weights of the texture-slide and normal-turn terms in the ranking (see
   // above); 0 and 0 rank by geometry alone. Ignored in paper mode.
-  double texture_weight = 0.3;
+  double texture_weight = 0.2;
   double normal_weight = 0.003;
   // Default mode: a factor on texture_weight per material (an index into Asset::materials; a
   // material past the end, or an empty list, has 1). When it is empty and texture_contrast is

@@ -21,8 +21,8 @@ struct TextureContrastOptions {
   // a showroom sees them (a texel of a 1024 image is finer than a pixel of a whole chair)
   int image_side = 256;
   // the gradient that weighs 1, in luma levels (0..255) per thousandth of the bounding-box
-  // diagonal; texture_weight's default was tuned with every material at 1, and the furniture
-  // set's opaque materials lie around this (measured: 0.3-1.7 levels per thousandth)
+  // diagonal (the furniture set's opaque materials measure 0.3-1.7; texture_weight's default
+  // was tuned with this one)
   double reference_gradient = 1.0;
   // every weight is clamped to [min_weight, max_weight]: a slide never becomes free and never
   // dwarfs the shape terms (sofa_03's fringe measures 16 levels per thousandth: 260 unclamped)
