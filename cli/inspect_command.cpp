@@ -8,6 +8,7 @@
 #include "core/io/import.h"
 #include "core/json_text.h"
 #include "core/mesh_query.h"
+#include "core/texture_contrast.h"
 
 namespace veneer::cli {
 
@@ -41,9 +42,12 @@ json describe(const core::Asset& a) {
     if (m.triangle_part[t] < per_part.size()) ++per_part[m.triangle_part[t]];
   }
   j["materials"] = json::array();
+  // what the decimator weighs each material's texture slides by (core/texture_contrast.h)
+  const std::vector<double> contrast = core::texture_contrast(a);
   for (size_t i = 0; i < a.materials.size(); ++i) {
     const json& mat = a.materials[i];
     json e = {{"index", i}, {"triangles", per_material[i]}};
+    e["texture_contrast"] = i < contrast.size() ? contrast[i] : 1.0;
     e["name"] = mat.value("name", "");
     e["alpha_mode"] = mat.value("alphaMode", "OPAQUE");
     e["double_sided"] = mat.value("doubleSided", false);
@@ -102,9 +106,10 @@ void print_text(const json& j) {
   for (const auto& m : j["materials"]) {
     std::string ext;
     for (const auto& e : m["extensions"]) ext += " " + e.get<std::string>();
-    std::printf("    #%-3zu %-28s %-6s%s %7zu triangles%s\n", m["index"].get<size_t>(), m["name"].get<std::string>().c_str(),
-                m["alpha_mode"].get<std::string>().c_str(), m["double_sided"].get<bool>() ? " 2-sided" : "",
-                m["triangles"].get<size_t>(), ext.c_str());
+    std::printf("    #%-3zu %-28s %-6s%s %7zu triangles  texture contrast %.2f%s\n", m["index"].get<size_t>(),
+                m["name"].get<std::string>().c_str(), m["alpha_mode"].get<std::string>().c_str(),
+                m["double_sided"].get<bool>() ? " 2-sided" : "", m["triangles"].get<size_t>(),
+                m["texture_contrast"].get<double>(), ext.c_str());
   }
   std::printf("  textures           %zu (images %zu)\n", j["textures"].size(), j["images"].get<size_t>());
   for (const auto& t : j["textures"]) {

@@ -69,14 +69,14 @@
 // their soft normals need. The texture slide of a face is weighed by its material's texture
 // contrast as well (core/texture_contrast.h): the mean squared luminance gradient of its base
 // colour as seen (alpha-blended materials over mid-grey), per thousandth of the diagonal,
-// against one luma level, clamped to [0.1, 10]. decimate() measures it unless
-// texture_contrast is false or material_texture_weight is given. A see-through weave then keeps
-// its faces and a plain frame from the same atlas gives them up (WickerChair at 20%: 9.35 ->
-// 8.98 unlit RMS). texture_weight 0.2 and normal_weight 0.003 measured best over the furniture
-// set at 50/20/10%, by the geometric mean of veneer eval's RMS: 2.049 / 2.490 (unlit / lit)
-// with every material weighing the same and texture_weight 0.3 (the best then), 2.005 / 2.431
-// now; reference gradients of 0.5 and 2 and texture weights of 0.1, 0.15, 0.3 and 0.4 did
-// worse or no better (docs/bench/peers.md).
+// against one luma level, clamped to [0.1, 4]. decimate() measures it unless texture_contrast
+// is false or material_texture_weight is given. A see-through weave then keeps its faces and a
+// plain frame from the same atlas gives them up (WickerChair at 4,701 faces: 7.29 -> 6.75
+// unlit RMS). texture_weight 0.2 and normal_weight 0.003 measured best by the geometric mean
+// of veneer eval's RMS over the furniture set at 50/20/10%: 2.049 / 2.490 (unlit / lit) with
+// every material weighing the same and texture_weight 0.3 (the best then), 2.013 / 2.443 now;
+// reference gradients of 0.5 and 2, texture weights of 0.1-0.4 and clamps at 6 and 10 did
+// worse on it or on the other shared models (docs/bench/peers.md).
 // Stages 0-4 share one queue ranked by distance, so a relaxed collapse is taken exactly when it
 // is the cheapest change left. A stage 4 collapse (seam re-shaping) is priced at its distance
 // plus 0.001 times the removed vertex's share of the surface (in units of an average vertex's):

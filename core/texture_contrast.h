@@ -25,8 +25,9 @@ struct TextureContrastOptions {
   // was tuned with this one)
   double reference_gradient = 1.0;
   // every weight is clamped to [min_weight, max_weight]: a slide never becomes free and never
-  // dwarfs the shape terms (sofa_03's fringe measures 16 levels per thousandth: 260 unclamped)
-  double min_weight = 0.1, max_weight = 10.0;
+  // dwarfs the shape terms (sofa_03's fringe measures 16 levels per thousandth, 260 unclamped;
+  // WickerChair's weave 3.6, 13)
+  double min_weight = 0.1, max_weight = 4.0;
 };
 
 // One weight per entry of asset.materials, or empty when no material has a base colour texture
