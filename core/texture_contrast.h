@@ -21,12 +21,12 @@ struct TextureContrastOptions {
   // a showroom sees them (a texel of a 1024 image is finer than a pixel of a whole chair)
   int image_side = 256;
   // the gradient that weighs 1, in luma levels (0..255) per thousandth of the bounding-box
-  // diagonal (the furniture set's opaque materials measure 0.3-1.7; texture_weight's default
+  // diagonal (the furniture set's opaque materials measure 0.5-2.6; texture_weight's default
   // was tuned with this one)
   double reference_gradient = 1.0;
   // every weight is clamped to [min_weight, max_weight]: a slide never becomes free and never
-  // dwarfs the shape terms (sofa_03's fringe measures 16 levels per thousandth, 260 unclamped;
-  // WickerChair's weave 3.6, 13)
+  // dwarfs the shape terms (sofa_03's fringe measures 16 levels per thousandth, 265 unclamped;
+  // WickerChair's weave 3.7, 14)
   double min_weight = 0.1, max_weight = 4.0;
 };
 
