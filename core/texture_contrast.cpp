@@ -118,7 +118,9 @@ std::vector<double> texture_contrast(const Asset& asset, const TextureContrastOp
     if (src < 0 || size_t(src) >= asset.images.size()) continue;
     auto it = images.find(src);
     if (it == images.end()) {
-      auto decoded = decode_rgba(asset.images[size_t(src)], options.image_side);
+      // up to 4096 x 4096 (a larger image counts as plain colour: 64 MB of pixels is enough to
+      // spend on a weight)
+      auto decoded = decode_rgba(asset.images[size_t(src)], options.image_side, uint64_t(1) << 24);
       it = images.emplace(src, decoded.is_ok() ? std::make_unique<DecodedImage>(std::move(*decoded)) : nullptr).first;
     }
     if (!it->second) continue;

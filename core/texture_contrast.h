@@ -31,9 +31,10 @@ struct TextureContrastOptions {
 };
 
 // One weight per entry of asset.materials, or empty when no material has a base colour texture
-// that decodes. A material without one (a plain colour, or its texture on another UV set than
-// the slide term's set 0, or an image that is not a PNG or JPEG that decodes) weighs 1: what
-// its slides change is not known. REPEAT wrapping; KHR_texture_transform is not applied.
+// that decodes. A material without one (a plain colour, its texture on another UV set than the
+// slide term's set 0, an image that is not a PNG or JPEG that decodes, or one of more than
+// 4096 x 4096 pixels) weighs 1: what its slides change is not known. REPEAT wrapping;
+// KHR_texture_transform is not applied.
 std::vector<double> texture_contrast(const Asset& asset, const TextureContrastOptions& options = {});
 
 }  // namespace veneer::core
