@@ -37,7 +37,7 @@ struct ContrastGrid {
   // the mean around (u, v) over about `texels` texels of the finest level
   double at(float u, float v, double texels) const {
     int k = 0;
-    while (k + 1 < int(levels.size()) && double(1 << (2 * k)) < texels) ++k;
+    while (k + 1 < int(levels.size()) && std::ldexp(1.0, 2 * k) < texels) ++k;  // level k: 4^k texels each
     const Level& l = levels[size_t(k)];
     const double x = double(u) - std::floor(double(u)), y = double(v) - std::floor(double(v));
     const int i = std::min(l.width - 1, int(x * l.width)), j = std::min(l.height - 1, int(y * l.height));

@@ -1,13 +1,14 @@
 // libFuzzer target: the upload importer (GLB, glTF, OBJ, zip) on arbitrary bytes, as the server
 // reads uploads (no external files), then writes what it accepted as a GLB, as a build does (names
-// from an OBJ are raw bytes: the JSON must still come out). Seeds: tests/data/models and the
-// bad-input corpus.
+// from an OBJ are raw bytes: the JSON must still come out), and weighs its textures as the
+// decimator does. Seeds: tests/data/models and the bad-input corpus.
 #include <cstddef>
 #include <cstdint>
 #include <vector>
 
 #include "core/io/export.h"
 #include "core/io/import.h"
+#include "core/texture_contrast.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::vector<uint8_t> bytes(data, data + size);
@@ -25,6 +26,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (m.triangle_count() <= 4096) {  // an uncaught exception here is a crash the fuzzer reports
     auto glb = veneer::core::export_glb(*a);
     (void)glb;
+    // the decimator's texture weights read the asset's materials and images
+    const std::vector<double> w = veneer::core::texture_contrast(*a);
+    if (!w.empty() && w.size() != a->materials.size()) __builtin_trap();
+    for (double x : w)
+      if (!(x >= 0.1 && x <= 4.0)) __builtin_trap();
   }
   return 0;
 }

@@ -1,6 +1,8 @@
 // libFuzzer target: texture previews (core/io/image_preview.h) of arbitrary bytes, as a build
-// makes them from an upload's images: stb_image decodes untrusted PNG and JPEG here. Previews of
-// 16 pixels, so the small seeds (tests/data/fuzz-seeds/preview-*) are resized too.
+// makes them from an upload's images (libpng and libjpeg-turbo decode untrusted PNG and JPEG
+// here), and the decoded pixels texture_contrast() reads. Previews of 16 pixels, so the small
+// seeds (tests/data/fuzz-seeds/preview-*) are resized too.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 
@@ -22,5 +24,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         std::max(w, h) != o.max_side)
       __builtin_trap();
   }
+  auto d = veneer::core::decode_rgba(im, o.max_side, o.max_source_pixels);
+  if (d.is_ok() && (d->width < 1 || d->height < 1 || std::max(d->width, d->height) > o.max_side ||
+                    d->rgba.size() != size_t(d->width) * size_t(d->height) * 4))
+    __builtin_trap();
   return 0;
 }
