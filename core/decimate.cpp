@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
 
 #include "core/mesh_query.h"
 #include "core/texture_contrast.h"
@@ -1642,9 +1643,15 @@ Status check_options(const DecimateOptions& o) {
   return Status::ok();
 }
 
-// Whether decimate() weighs the texture slides by the input's textures.
-bool wants_contrast(const DecimateOptions& o) {
-  return !o.paper && o.texture_contrast && o.texture_weight > 0 && o.material_texture_weight.empty();
+// The options with material_texture_weight measured on `input` (texture_contrast()), when
+// decimate() weighs the texture slides by the input's textures and there is something to weigh.
+std::optional<DecimateOptions> with_contrast(const Asset& input, const DecimateOptions& o) {
+  if (o.paper || !o.texture_contrast || !(o.texture_weight > 0) || !o.material_texture_weight.empty()) return std::nullopt;
+  std::vector<double> w = texture_contrast(input);
+  if (w.empty()) return std::nullopt;
+  DecimateOptions weighed = o;
+  weighed.material_texture_weight = std::move(w);
+  return weighed;
 }
 
 // The run on `mesh` (the input's, copied or moved in); `rest` is the input without its mesh.
@@ -1668,27 +1675,17 @@ Result<DecimateResult> run_decimator(Mesh mesh, Asset rest, const DecimateOption
 Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& options) {
   if (Status st = check_options(options); !st.is_ok()) return st;
   if (Status st = check_input(input.mesh); !st.is_ok()) return st;
-  if (wants_contrast(options)) {
-    DecimateOptions o = options;
-    o.material_texture_weight = texture_contrast(input);
-    return run_decimator(input.mesh, without_mesh(input), o);
-  }
-  return run_decimator(input.mesh, without_mesh(input), options);
+  const std::optional<DecimateOptions> weighed = with_contrast(input, options);
+  return run_decimator(input.mesh, without_mesh(input), weighed ? *weighed : options);
 }
 
 Result<DecimateResult> decimate(Asset&& input, const DecimateOptions& options) {
   if (Status st = check_options(options); !st.is_ok()) return st;
   if (Status st = check_input(input.mesh); !st.is_ok()) return st;
-  std::vector<double> contrast;
-  if (wants_contrast(options)) contrast = texture_contrast(input);
+  const std::optional<DecimateOptions> weighed = with_contrast(input, options);
   Mesh mesh = std::move(input.mesh);
   input.mesh = Mesh{};
-  if (!contrast.empty()) {
-    DecimateOptions o = options;
-    o.material_texture_weight = std::move(contrast);
-    return run_decimator(std::move(mesh), std::move(input), o);
-  }
-  return run_decimator(std::move(mesh), std::move(input), options);
+  return run_decimator(std::move(mesh), std::move(input), weighed ? *weighed : options);
 }
 
 }  // namespace veneer::core

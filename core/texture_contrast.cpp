@@ -7,23 +7,10 @@
 #include <string>
 
 #include "core/io/image_preview.h"
+#include "core/json_read.h"
 
 namespace veneer::core {
 namespace {
-
-const nlohmann::json* member(const nlohmann::json* j, const char* key) {
-  if (!j || !j->is_object()) return nullptr;
-  auto it = j->find(key);
-  return it == j->end() ? nullptr : &*it;
-}
-
-int64_t index_of(const nlohmann::json* j) {
-  return j && j->is_number_integer() ? j->get<int64_t>() : -1;
-}
-
-double number_or(const nlohmann::json* j, double fallback) {
-  return j && j->is_number() && std::isfinite(j->get<double>()) ? j->get<double>() : fallback;
-}
 
 // A material's luminance as seen, on a grid over its base colour texture: |grad L|^2 per UV
 // unit squared at each texel (central differences, wrapping as REPEAT does), and its means
@@ -111,10 +98,10 @@ std::vector<double> texture_contrast(const Asset& asset, const TextureContrastOp
     if (const nlohmann::json* f = member(pbr, "baseColorFactor"); f && f->is_array() && f->size() == 4)
       for (int k = 0; k < 4; ++k) factor[k] = std::clamp(number_or(&(*f)[size_t(k)], 1.0), 0.0, 1.0);
     const nlohmann::json* info = member(pbr, "baseColorTexture");
-    if (!info || index_of(member(info, "texCoord")) > 0) continue;  // plain colour, or another UV set
-    const int64_t tex = index_of(member(info, "index"));
+    if (!info || index_or_none(member(info, "texCoord")) > 0) continue;  // plain colour, or another UV set
+    const int64_t tex = index_or_none(member(info, "index"));
     if (tex < 0 || !asset.textures.is_array() || size_t(tex) >= asset.textures.size()) continue;
-    const int64_t src = index_of(member(&asset.textures[size_t(tex)], "source"));
+    const int64_t src = index_or_none(member(&asset.textures[size_t(tex)], "source"));
     if (src < 0 || size_t(src) >= asset.images.size()) continue;
     auto it = images.find(src);
     if (it == images.end()) {

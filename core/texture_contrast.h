@@ -34,7 +34,9 @@ struct TextureContrastOptions {
 // that decodes. A material without one (a plain colour, its texture on another UV set than the
 // slide term's set 0, an image that is not a PNG or JPEG that decodes, or one of more than
 // 4096 x 4096 pixels) weighs 1: what its slides change is not known. REPEAT wrapping;
-// KHR_texture_transform is not applied.
+// KHR_texture_transform is not applied. The asset's own indices must be in range (as import
+// and decimate() check); its materials, textures and images may be anything: what does not
+// parse or decode weighs 1. Never fails.
 std::vector<double> texture_contrast(const Asset& asset, const TextureContrastOptions& options = {});
 
 }  // namespace veneer::core

@@ -155,8 +155,9 @@ Result<Pixels> resize(const Pixels& src, int dst_w, int dst_h) {
 Result<Pixels> decode(const Image& source, const PreviewOptions& options, bool* too_small) {
   const std::string mime = sniff_image_mime(source.bytes, source.mime_type);
   if (mime != "image/png" && mime != "image/jpeg")
-    return Status(StatusCode::kUnsupportedFormat, "no preview of " + (mime.empty() ? std::string("an unknown format") : mime));
-  if (options.max_side < 1) return invalid_input("preview size must be at least one pixel");
+    return Status(StatusCode::kUnsupportedFormat,
+                  "cannot decode " + (mime.empty() ? std::string("an unknown format") : mime) + " (PNG and JPEG only)");
+  if (options.max_side < 1) return invalid_input("the image side asked for must be at least one pixel");
   return mime == "image/png" ? decode_png(source.bytes, options, too_small) : decode_jpeg(source.bytes, options, too_small);
 }
 

@@ -34,9 +34,11 @@ struct Preview {
 Result<Preview> make_preview(const Image& source, const PreviewOptions& options = {});
 
 // `source` decoded as above into 8-bit RGBA (grey expanded, alpha 255 where the image has none)
-// and, when its longer side is above max_side, box-filtered down to it (the aspect ratio kept).
-// For reading a texture's content (texture_contrast()); the same errors as make_preview but
-// none for a small image.
+// and, when its longer side is above max_side pixels, box-filtered down to it (the aspect ratio
+// kept; a JPEG is decoded at the smallest DCT scaling that keeps max_side first). For reading a
+// texture's content (texture_contrast()). Errors: kUnsupportedFormat for a format other than
+// PNG and JPEG or a CMYK JPEG; kTooLarge beyond max_source_pixels; kCorrupt for bytes that do
+// not decode; kInvalidInput for max_side < 1. A small image is returned as it is.
 struct DecodedImage {
   int width = 0, height = 0;
   std::vector<uint8_t> rgba;  // width * height * 4, rows top to bottom

@@ -9,6 +9,8 @@
 #include <map>
 #include <utility>
 
+#include "core/json_read.h"
+
 namespace veneer::core {
 
 namespace {
@@ -23,33 +25,7 @@ constexpr int kMaxTextureSide = 16384;
 constexpr float kAmbient = 0.3f;
 constexpr float kDiffuse = 0.7f;
 
-// ---- json access that never throws ----------------------------------------------------------
-
-const nlohmann::json* member(const nlohmann::json* j, const char* key) {
-  if (j == nullptr || !j->is_object()) return nullptr;
-  auto it = j->find(key);
-  return it == j->end() ? nullptr : &*it;
-}
-
-double number_or(const nlohmann::json* j, double fallback) {
-  if (j == nullptr || !j->is_number()) return fallback;
-  double v = j->get<double>();
-  return std::isfinite(v) ? v : fallback;
-}
-
-// a non-negative integer index, or -1
-int64_t index_or_none(const nlohmann::json* j) {
-  if (j == nullptr) return -1;
-  if (j->is_number_unsigned()) {
-    uint64_t v = j->get<uint64_t>();
-    return v > uint64_t(1) << 31 ? -1 : int64_t(v);
-  }
-  if (j->is_number_integer()) {
-    int64_t v = j->get<int64_t>();
-    return v < 0 || v > int64_t(1) << 31 ? -1 : v;
-  }
-  return -1;
-}
+// ---- json access that never throws (core/json_read.h), and more of it ------------------------
 
 bool number_array(const nlohmann::json* j, float* out, size_t n) {
   if (j == nullptr || !j->is_array() || j->size() != n) return false;
