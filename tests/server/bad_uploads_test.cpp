@@ -209,7 +209,7 @@ TEST(BadUploads, EveryMalformedUploadGetsA4xxAndTheStoreStaysEmpty) {
     EXPECT_GE(status, 400) << name << ": " << r->body;
     EXPECT_LT(status, 500) << name << ": " << r->body;
     EXPECT_TRUE(j.is_object() && j.contains("code") && j.contains("message")) << name << ": " << r->body;
-    ASSERT_EQ(c.Get("/healthz")->status, 200) << "server unhealthy after " << name;
+    ASSERT_EQ(test::status_of(c.Get("/healthz")), 200) << "server unhealthy after " << name;
   }
   // nothing of the refused uploads is visible as a model
   auto list = c.Get("/v1/models");

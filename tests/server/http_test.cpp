@@ -34,6 +34,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 using test::RunningServer;
+using test::status_of;
 
 server::ServiceOptions options_for(const test::TempDir& dir) {
   server::ServiceOptions o;
@@ -87,7 +88,14 @@ size_t offset_of(const json& doc, int a) {
   return doc["bufferViews"][acc["bufferView"].get<size_t>()]["byteOffset"].get<size_t>() + acc.value("byteOffset", size_t(0));
 }
 
-std::string body_of(const httplib::Result& r) { return r ? r->body : std::string(); }
+// A reply's body; "" with the transport error reported when there is no reply.
+std::string body_of(const httplib::Result& r) {
+  if (!r) {
+    ADD_FAILURE() << "no reply: " << httplib::to_string(r.error());
+    return "";
+  }
+  return r->body;
+}
 
 std::string error_code(const httplib::Result& r) {
   json j = test::json_of(r);
@@ -122,7 +130,7 @@ void check_model(httplib::Client& c, const std::string& id, const core::Asset& o
   auto slash = c.Get(("/v1/models/" + id + "/").c_str());
   ASSERT_TRUE(slash && slash->status == 200);
   EXPECT_EQ(slash->body, m->body);
-  EXPECT_EQ(c.Get(("/v1/models/" + id + "/manifest.json").c_str())->body, m->body);
+  EXPECT_EQ(body_of(c.Get(("/v1/models/" + id + "/manifest.json").c_str())), m->body);
   if (manifest.contains("batches") && manifest["batches"].is_array())
     for (const json& b : manifest["batches"])
       if (b.contains("url")) {
@@ -153,7 +161,7 @@ void check_model(httplib::Client& c, const std::string& id, const core::Asset& o
     ASSERT_TRUE(proto::decode_batch(reinterpret_cast<const uint8_t*>(b->body.data()), b->body.size(), *state).is_ok());
     EXPECT_EQ(state->pm.splits.size(), info["batches"][k]["splits_end"].get<size_t>());
   }
-  EXPECT_EQ(c.Get(("/v1/models/" + id + "/batches/" + std::to_string(n_batches)).c_str())->status, 404);
+  EXPECT_EQ(status_of(c.Get(("/v1/models/" + id + "/batches/" + std::to_string(n_batches)).c_str())), 404);
   // the stream is the batches back to back
   auto s = c.Get(("/v1/models/" + id + "/stream?from=0&to=" + std::to_string(n_batches)).c_str());
   ASSERT_TRUE(s && s->status == 200);
@@ -265,11 +273,11 @@ void check_model(httplib::Client& c, const std::string& id, const core::Asset& o
   if (!previews.empty()) {
     EXPECT_LT(small->body.size(), fullglb->body.size() / 2);
   }
-  EXPECT_EQ(c.Get(("/v1/models/" + id + "/lod.glb?level=full&textures=tiny").c_str())->status, 400);
+  EXPECT_EQ(status_of(c.Get(("/v1/models/" + id + "/lod.glb?level=full&textures=tiny").c_str())), 400);
   // a ratio is a plain decimal number in [0, 1]
   for (const char* bad : {"0x1p-1", "%200.5", "inf", "nan", "1.5", "-0.1", "0.5abc"})
-    EXPECT_EQ(c.Get(("/v1/models/" + id + "/lod.glb?ratio=" + bad).c_str())->status, 400) << bad;
-  EXPECT_EQ(c.Get(("/v1/models/" + id + "/lod.glb?ratio=5e-1").c_str())->status, 200);
+    EXPECT_EQ(status_of(c.Get(("/v1/models/" + id + "/lod.glb?ratio=" + bad).c_str())), 400) << bad;
+  EXPECT_EQ(status_of(c.Get(("/v1/models/" + id + "/lod.glb?ratio=5e-1").c_str())), 200);
 }
 
 TEST(Http, UploadBuildStreamAndRebuildEqualsLodGlb) {
@@ -314,14 +322,14 @@ TEST(Http, UploadBuildStreamAndRebuildEqualsLodGlb) {
   EXPECT_EQ(l["models"].size(), 2u);
   auto page2 = c.Get("/v1/models?page=2&per_page=2");
   EXPECT_EQ(json::parse(page2->body)["models"].size(), cases.size() - 2);
-  EXPECT_EQ(json::parse(c.Get("/v1/models?page=9")->body)["models"].size(), 0u);
-  EXPECT_EQ(c.Get("/v1/models?per_page=0")->status, 400);
+  EXPECT_EQ(json::parse(body_of(c.Get("/v1/models?page=9")))["models"].size(), 0u);
+  EXPECT_EQ(status_of(c.Get("/v1/models?per_page=0")), 400);
   // a different build option is a different model
   auto opt = post_model(c, cases[0].bytes, "?base_faces=300");
   ASSERT_TRUE(opt);
   EXPECT_EQ(opt->status, 202);
   EXPECT_NE(test::json_of(opt)["id"], test::json_of(post_model(c, cases[0].bytes))["id"]);
-  EXPECT_EQ(post_model(c, cases[0].bytes, "?base_faces=lots")->status, 400);
+  EXPECT_EQ(status_of(post_model(c, cases[0].bytes, "?base_faces=lots")), 400);
 }
 
 TEST(Http, UploadsAreNamedAfterTheirFileName) {
@@ -344,10 +352,10 @@ TEST(Http, UploadsAreNamedAfterTheirFileName) {
     const std::string id = test::json_of(r)["id"];
     ASSERT_EQ(test::wait_built(c, id), 200);
     expected[id] = cs.name;
-    json info = json::parse(c.Get(("/v1/models/" + id + "/info").c_str())->body);
+    json info = json::parse(body_of(c.Get(("/v1/models/" + id + "/info").c_str())));
     EXPECT_EQ(info.value("name", ""), cs.name) << cs.query;
   }
-  json list = json::parse(c.Get("/v1/models")->body);
+  json list = json::parse(body_of(c.Get("/v1/models")));
   ASSERT_EQ(list["models"].size(), cases.size());
   for (const json& m : list["models"]) {
     const std::string id = m["id"];
@@ -372,7 +380,7 @@ TEST(Http, BytesThatAreNotUtf8NeverBreakTheJsonOrTheServer) {
     ASSERT_TRUE(g && g->status == 200) << url;
     EXPECT_FALSE(json::parse(g->body, nullptr, false).is_discarded()) << url;
   }
-  const json manifest = json::parse(c.Get(("/v1/models/" + id).c_str())->body);
+  const json manifest = json::parse(body_of(c.Get(("/v1/models/" + id).c_str())));
   EXPECT_NE(manifest.dump().find("wood\xef\xbf\xbd"), std::string::npos) << manifest.dump();
   auto lod = c.Get(("/v1/models/" + id + "/lod.glb?ratio=1").c_str());
   ASSERT_TRUE(lod && lod->status == 200) << (lod ? lod->body : "");
@@ -404,18 +412,18 @@ TEST(Http, EtagsRangesAndCacheHeaders) {
   EXPECT_EQ(not_modified->status, 304);
   EXPECT_TRUE(not_modified->body.empty());
   EXPECT_EQ(not_modified->get_header_value("ETag"), etag);
-  EXPECT_EQ(c.Get(url.c_str(), {{"If-None-Match", "\"00000000000000000000000000000000\", " + etag}})->status, 304);
-  EXPECT_EQ(c.Get(url.c_str(), {{"If-None-Match", "\"00000000000000000000000000000000\""}})->status, 200);
+  EXPECT_EQ(status_of(c.Get(url.c_str(), {{"If-None-Match", "\"00000000000000000000000000000000\", " + etag}})), 304);
+  EXPECT_EQ(status_of(c.Get(url.c_str(), {{"If-None-Match", "\"00000000000000000000000000000000\""}})), 200);
   // "*" alone matches any current representation; a value with a star in it is just a value
-  EXPECT_EQ(c.Get(url.c_str(), {{"If-None-Match", "*"}})->status, 304);
-  EXPECT_EQ(c.Get(url.c_str(), {{"If-None-Match", "\"nope*\""}})->status, 200);
-  EXPECT_EQ(c.Get(url.c_str(), {{"If-None-Match", "\"a\", *"}})->status, 304);
+  EXPECT_EQ(status_of(c.Get(url.c_str(), {{"If-None-Match", "*"}})), 304);
+  EXPECT_EQ(status_of(c.Get(url.c_str(), {{"If-None-Match", "\"nope*\""}})), 200);
+  EXPECT_EQ(status_of(c.Get(url.c_str(), {{"If-None-Match", "\"a\", *"}})), 304);
   // the manifest and lod.glb carry ETags too
   auto m = c.Get(("/v1/models/" + id).c_str());
-  EXPECT_EQ(c.Get(("/v1/models/" + id).c_str(), {{"If-None-Match", m->get_header_value("ETag")}})->status, 304);
+  EXPECT_EQ(status_of(c.Get(("/v1/models/" + id).c_str(), {{"If-None-Match", m->get_header_value("ETag")}})), 304);
   auto lod = c.Get(("/v1/models/" + id + "/lod.glb?level=base").c_str());
   ASSERT_TRUE(lod && lod->status == 200);
-  EXPECT_EQ(c.Get(("/v1/models/" + id + "/lod.glb?level=base").c_str(), {{"If-None-Match", lod->get_header_value("ETag")}})->status,
+  EXPECT_EQ(status_of(c.Get(("/v1/models/" + id + "/lod.glb?level=base").c_str(), {{"If-None-Match", lod->get_header_value("ETag")}})),
             304);
   // byte ranges
   auto part = c.Get(url.c_str(), {{"Range", "bytes=2-11"}});
@@ -527,7 +535,7 @@ TEST(Http, ChunkedAndUnauthorizedUploadsAreRefusedBeforeTheirBody) {
   if (large) {
     EXPECT_EQ(large->status, 401);
   }
-  EXPECT_EQ(json::parse(c.Get("/v1/models")->body)["total"], 0);
+  EXPECT_EQ(json::parse(body_of(c.Get("/v1/models")))["total"], 0);
   // an upload with its length and the token still works
   EXPECT_FALSE(upload_and_build(c, *core::export_glb(test::make_grid(8)), auth).empty());
 }
@@ -551,22 +559,22 @@ TEST(Http, WritesNeedTheTokenReadsDoNot) {
   ASSERT_TRUE(wrong);
   EXPECT_EQ(wrong->status, 403);
   EXPECT_EQ(error_code(wrong), "forbidden");
-  EXPECT_EQ(post_model(c, body, "", {{"Authorization", "Bearer s3cret"}})->status, 403);
-  EXPECT_EQ(post_model(c, body, "", {{"Authorization", "Basic czNjcmV0LXRva2Vu"}})->status, 401);
+  EXPECT_EQ(status_of(post_model(c, body, "", {{"Authorization", "Bearer s3cret"}})), 403);
+  EXPECT_EQ(status_of(post_model(c, body, "", {{"Authorization", "Basic czNjcmV0LXRva2Vu"}})), 401);
   const httplib::Headers auth = {{"Authorization", "Bearer s3cret-token"}};
   std::string id = upload_and_build(c, body, auth);
   ASSERT_FALSE(id.empty());
   // reads need nothing
-  EXPECT_EQ(c.Get(("/v1/models/" + id).c_str())->status, 200);
-  EXPECT_EQ(c.Get(("/v1/models/" + id + "/base").c_str())->status, 200);
-  EXPECT_EQ(c.Get("/v1/models")->status, 200);
+  EXPECT_EQ(status_of(c.Get(("/v1/models/" + id).c_str())), 200);
+  EXPECT_EQ(status_of(c.Get(("/v1/models/" + id + "/base").c_str())), 200);
+  EXPECT_EQ(status_of(c.Get("/v1/models")), 200);
   // deletes do
-  EXPECT_EQ(c.Delete(("/v1/models/" + id).c_str())->status, 401);
-  EXPECT_EQ(c.Get(("/v1/models/" + id).c_str())->status, 200);
-  EXPECT_EQ(c.Delete(("/v1/models/" + id).c_str(), auth)->status, 204);
-  EXPECT_EQ(c.Get(("/v1/models/" + id).c_str())->status, 404);
-  EXPECT_EQ(c.Get(("/v1/models/" + id + "/base").c_str())->status, 404);
-  EXPECT_EQ(c.Delete(("/v1/models/" + id).c_str(), auth)->status, 404);
+  EXPECT_EQ(status_of(c.Delete(("/v1/models/" + id).c_str())), 401);
+  EXPECT_EQ(status_of(c.Get(("/v1/models/" + id).c_str())), 200);
+  EXPECT_EQ(status_of(c.Delete(("/v1/models/" + id).c_str(), auth)), 204);
+  EXPECT_EQ(status_of(c.Get(("/v1/models/" + id).c_str())), 404);
+  EXPECT_EQ(status_of(c.Get(("/v1/models/" + id + "/base").c_str())), 404);
+  EXPECT_EQ(status_of(c.Delete(("/v1/models/" + id).c_str(), auth)), 404);
 }
 
 TEST(Http, EveryErrorHasItsStatusAndCode) {
@@ -586,7 +594,7 @@ TEST(Http, EveryErrorHasItsStatusAndCode) {
   ASSERT_TRUE(garbage);
   EXPECT_EQ(garbage->status, 415) << garbage->body;
   EXPECT_EQ(error_code(garbage), "unsupported_format");
-  EXPECT_EQ(post_model(c, {})->status, 400);
+  EXPECT_EQ(status_of(post_model(c, {})), 400);
   // curl --data-binary sends form encoding: the body is still the file, never parameters
   auto form = c.Post("/v1/models", "hello", "application/x-www-form-urlencoded");
   ASSERT_TRUE(form);
@@ -638,8 +646,8 @@ TEST(Http, EveryErrorHasItsStatusAndCode) {
   ASSERT_TRUE(unknown);
   EXPECT_EQ(unknown->status, 404);
   EXPECT_EQ(error_code(unknown), "not_found");
-  EXPECT_EQ(c.Get(("/v1/models/" + std::string(32, '0')).c_str())->status, 404);
-  EXPECT_EQ(c.Get(("/v1/models/" + std::string(32, '0') + "/lod.glb?faces=10").c_str())->status, 404);
+  EXPECT_EQ(status_of(c.Get(("/v1/models/" + std::string(32, '0')).c_str())), 404);
+  EXPECT_EQ(status_of(c.Get(("/v1/models/" + std::string(32, '0') + "/lod.glb?faces=10").c_str())), 404);
 }
 
 TEST(Http, PathTraversalNeverReadsAFile) {
@@ -677,7 +685,7 @@ TEST(Http, PathTraversalNeverReadsAFile) {
   auto mjs = c.Get("/web/js/app.mjs");
   ASSERT_TRUE(mjs && mjs->status == 200);
   EXPECT_EQ(mjs->get_header_value("Content-Type"), "text/javascript");
-  EXPECT_EQ(c.Get("/web/missing.js")->status, 404);
+  EXPECT_EQ(status_of(c.Get("/web/missing.js")), 404);
 }
 
 TEST(Http, CorsForConfiguredOriginsOnly) {

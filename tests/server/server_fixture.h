@@ -91,6 +91,16 @@ inline nlohmann::json json_of(const httplib::Result& r) {
   return nlohmann::json::parse(r->body, nullptr, false);
 }
 
+// A reply's status, or -1 with the transport error reported (a request that timed out or lost
+// its connection fails the test with httplib's reason instead of dereferencing no reply).
+inline int status_of(const httplib::Result& r) {
+  if (!r) {
+    ADD_FAILURE() << "no reply: " << httplib::to_string(r.error());
+    return -1;
+  }
+  return r->status;
+}
+
 // Polls GET /v1/models/{id} until it answers something other than 202 (or `seconds` pass).
 inline int wait_built(httplib::Client& c, const std::string& id, double seconds = 300) {
   auto t0 = std::chrono::steady_clock::now();
