@@ -999,10 +999,20 @@ Status decode_batch(const uint8_t* data, size_t size, DecodeState& st, const Dec
   if (const size_t need = n_splits + std::min<size_t>(count, 1u << 16); need > pm.splits.capacity())
     pm.splits.reserve(std::max(need, 2 * pm.splits.capacity()));
   const Quantization& q = st.quantization;
+  // each row component's step and origin, looked up once: Grid::dequantize's arithmetic
+  // (float(q) * step + origin, in float) without finding the grid per component
+  std::vector<float> row_step(stride), row_origin(stride);
+  for (size_t k = 0; k < stride; ++k) {
+    int dim;
+    const Grid& g = q.row_grid(k, &dim);
+    row_step[k] = g.delta();
+    row_origin[k] = g.origin[size_t(dim)];
+  }
   auto dequant_row = [&](const int32_t* a) {
     const size_t at = pm.attributes.size();
     pm.attributes.resize(at + stride);
-    q.dequantize_row(a, &pm.attributes[at]);
+    float* out = &pm.attributes[at];
+    for (size_t k = 0; k < stride; ++k) out[k] = static_cast<float>(a[k]) * row_step[k] + row_origin[k];
   };
   auto rows = [&] { return uint32_t(stride ? pm.attributes.size() / stride : 0); };
   for (uint32_t i = 0; i < count; ++i) {
