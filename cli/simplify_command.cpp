@@ -256,6 +256,9 @@ int run_simplify(int argc, char** argv) {
                         {"seconds", secs}, {"seam_edges_in", r->seam_edges_in}, {"seam_edges_out", r->seam_edges_out},
                         {"max_error", r->max_error}, {"mean_error", r->mean_error}, {"collapses", r->collapse_count},
                         {"parts_dropped", r->parts_dropped}, {"faces_dropped", r->faces_dropped}};
+    const auto& h = r->drop_hint;
+    j["drop_parts_hint"] = h.below > 0 ? nlohmann::json{{"below", h.below}, {"parts", h.parts}, {"faces", h.faces}}
+                                       : nlohmann::json(nullptr);
     std::printf("%s\n", core::json_text(j, 2).c_str());
     return 0;
   }
@@ -263,6 +266,11 @@ int run_simplify(int argc, char** argv) {
   std::printf("  faces        %zu -> %zu (target %zu: %s)\n", r->faces_in, r->faces_out, r->target,
               met ? "met" : "not met");
   std::printf("  stopped by   %s; relaxation stage reached %d\n", core::stop_reason_name(r->stop), r->stage_reached);
+  if (const auto& h = r->drop_hint; h.below > 0)
+    std::printf("  hint         %zu small part%s (under %g of the diagonal) hold%s %zu faces at %s simplest shape;\n"
+                "               --drop-parts-below %g lets decimation delete %s whole to reach the target\n",
+                h.parts, h.parts == 1 ? "" : "s", h.below, h.parts == 1 ? "s" : "", h.faces, h.parts == 1 ? "its" : "their",
+                h.below, h.parts == 1 ? "it" : "them");
   std::printf("  seconds      %.3f (%.0f triangles/s)\n", secs, secs > 0 ? double(r->faces_in) / secs : 0.0);
   std::printf("  seam edges   %zu -> %zu\n", r->seam_edges_in, r->seam_edges_out);
   if (o.drop_parts_below > 0)

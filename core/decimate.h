@@ -193,6 +193,15 @@ struct DecimateResult {
   double max_error = 0, mean_error = 0;  // over collapses, relative to the bounding-box diagonal
   size_t seam_edges_in = 0, seam_edges_out = 0;
   size_t parts_dropped = 0, faces_dropped = 0;  // options.drop_parts_below: parts deleted whole, and the faces they still had
+  // When default mode stopped above the target with drop_parts_below 0: the smallest connected
+  // parts that together hold at least faces_out - target triangles, when each is below a tenth
+  // of the diagonal, and a drop_parts_below that takes them in (their largest bounding-box
+  // diagonal, as a fraction of the model's, times 1.25 for what decimation shrank, rounded up to
+  // two significant digits). below is 0 when no such parts exist (or the target was met).
+  struct DropHint {
+    double below = 0;
+    size_t parts = 0, faces = 0;
+  } drop_hint;
 
   // With options.keep_log (else empty): the collapse log, in order, against the input mesh's
   // numbering; `final_mesh` is the input mesh after all collapses, uncompacted (dead triangles

@@ -54,6 +54,31 @@ string(JSON dropped_parts GET "${dropped}" parts_dropped)
 if(NOT kept_faces EQUAL 8 OR NOT dropped_faces EQUAL 4 OR NOT dropped_parts EQUAL 1)
   message(FATAL_ERROR "expected 8 faces kept by default and 4 (one part deleted) when asked, got ${kept_faces} and ${dropped_faces} (${dropped_parts} parts)")
 endif()
+# the missed target says which option value reaches it: the small tetrahedron (0.0033 of the
+# diagonal) holds the four faces missing; the text summary says so too, and the value works
+string(JSON hint_below GET "${kept}" drop_parts_hint below)
+string(JSON hint_parts GET "${kept}" drop_parts_hint parts)
+string(JSON hint_faces GET "${kept}" drop_parts_hint faces)
+if(NOT hint_parts EQUAL 1 OR NOT hint_faces EQUAL 4 OR hint_below LESS 0.0033 OR hint_below GREATER 0.005)
+  message(FATAL_ERROR "expected a hint naming one part of 4 faces under about 0.004, got ${hint_parts} ${hint_faces} ${hint_below}")
+endif()
+string(JSON met_hint TYPE "${dropped}" drop_parts_hint)
+if(NOT met_hint STREQUAL "NULL")
+  message(FATAL_ERROR "a met target should carry no hint, got ${met_hint}")
+endif()
+execute_process(COMMAND "${VENEER}" simplify "${OUT}/two-tetrahedra.obj" "${OUT}/out.glb" --faces 4
+                RESULT_VARIABLE rc OUTPUT_VARIABLE summary ERROR_QUIET)
+string(REGEX MATCH "--drop-parts-below ([0-9.e+-]+) lets decimation delete it whole" said "${summary}")
+set(said_below "${CMAKE_MATCH_1}")
+if(NOT rc EQUAL 0 OR said STREQUAL "" OR said_below LESS 0.0033 OR said_below GREATER 0.005)
+  message(FATAL_ERROR "the summary should name --drop-parts-below about 0.004, got: ${summary}")
+endif()
+execute_process(COMMAND "${VENEER}" simplify "${OUT}/two-tetrahedra.obj" "${OUT}/out.glb" --faces 4 --drop-parts-below "${said_below}" --json
+                RESULT_VARIABLE rc OUTPUT_VARIABLE hinted ERROR_QUIET)
+string(JSON hinted_faces GET "${hinted}" faces_out)
+if(NOT rc EQUAL 0 OR NOT hinted_faces EQUAL 4)
+  message(FATAL_ERROR "the hinted --drop-parts-below ${said_below} should reach 4 faces, got ${rc} ${hinted_faces}")
+endif()
 
 # the summary counts the collapses taken, with or without the collapse log: each removes two
 # faces, or one on the border

@@ -545,6 +545,45 @@ TEST(Decimate, TinyPartsAreDeletedOnlyWhenAskedAndWhenCheapest) {
   EXPECT_GE(positions_used(half->asset.mesh), 8u * bolts);
 }
 
+// A target the rules cannot reach because small parts sit at their simplest shape comes with a
+// hint: which parts hold the faces that are missing, and the drop_parts_below that deletes them;
+// asked for, that value reaches the target.
+TEST(Decimate, AMissedTargetSaysWhichSmallPartsHoldTheFacesAndTheValueThatDeletesThem) {
+  const int bolts = 6;
+  Asset a = sheet_with_bolts(bolts);
+  const size_t low = 12;
+  auto kept = run(a, low, false);
+  ASSERT_GT(kept.faces_out, low);
+  const auto& h = kept.drop_hint;
+  ASSERT_GT(h.below, 0);
+  EXPECT_LT(h.below, 0.1);
+  EXPECT_GE(h.faces, kept.faces_out - low) << "the parts named hold the faces that are missing";
+  EXPECT_GE(h.parts, 1u);
+  EXPECT_LE(h.parts, size_t(bolts)) << "the sheet is never among them";
+  EXPECT_GE(h.faces, 4u * h.parts);
+  DecimateOptions o;
+  o.target_faces = low;
+  o.keep_log = false;
+  o.drop_parts_below = h.below;
+  auto dropped = core::decimate(a, o);
+  ASSERT_TRUE(dropped.is_ok()) << dropped.status().to_string();
+  EXPECT_EQ(dropped->faces_out, low);
+  EXPECT_GE(dropped->parts_dropped, 1u);
+  EXPECT_LE(dropped->parts_dropped, size_t(bolts));
+  EXPECT_EQ(dropped->drop_hint.below, 0) << "no hint once parts may be deleted";
+  // no hint where the target is met, in paper mode, or for a model of one part
+  EXPECT_EQ(run(a, a.mesh.triangle_count() / 2, false).drop_hint.below, 0);
+  o.drop_parts_below = 0;
+  o.paper = true;
+  auto paper = core::decimate(a, o);
+  ASSERT_TRUE(paper.is_ok());
+  EXPECT_GT(paper->faces_out, low);
+  EXPECT_EQ(paper->drop_hint.below, 0);
+  auto single = run(sheet_with_bolts(0), 1, false);
+  EXPECT_GT(single.faces_out, 1u);
+  EXPECT_EQ(single.drop_hint.below, 0);
+}
+
 TEST(Decimate, DeletingPartsIsRefusedWhereItCannotApply) {
   Asset a = sheet_with_bolts(2);
   DecimateOptions o;
