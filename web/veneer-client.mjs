@@ -249,7 +249,10 @@ class Models {
 class Record {
   constructor(stride) {
     this.stride = stride;
+    // splits: those of the batches decoded whole, which the mesh may show; filled: the entries
+    // written, which run ahead of splits while a batch is being decoded in slices
     this.splits = 0;
+    this.filled = 0;
     this.sVertex = new Uint32Array(64);
     this.sPos = new Float32Array(64 * 6);
     this.sError = new Float32Array(64);
@@ -260,11 +263,11 @@ class Record {
     this.up = 0; this.upWedge = new Uint32Array(64); this.upAttr = new Float32Array(64 * stride);
     this.mv = 0; this.mvWedge = new Uint32Array(64);
   }
-  mark() { return [this.splits, this.nw, this.nt, this.mc, this.up, this.mv]; }
-  reset(m) { [this.splits, this.nw, this.nt, this.mc, this.up, this.mv] = m; }
+  mark() { return [this.filled, this.nw, this.nt, this.mc, this.up, this.mv]; }
+  reset(m) { [this.filled, this.nw, this.nt, this.mc, this.up, this.mv] = m; }
   // faces, wedges with the first k splits (k <= splits), relative to the base counts
-  trisBefore(k) { return k < this.splits ? this.sOff[k * 10 + 2] : this.nt; }
-  wedgesBefore(k) { return k < this.splits ? this.sOff[k * 10] : this.nw; }
+  trisBefore(k) { return k < this.filled ? this.sOff[k * 10 + 2] : this.nt; }
+  wedgesBefore(k) { return k < this.filled ? this.sOff[k * 10] : this.nw; }
 }
 
 // ---------------------------------------------------------------- base (FORMAT.md section 3)
@@ -851,7 +854,12 @@ const errorValue = (code) => (code >= ERROR_CODE_ZERO ? 0 : Math.fround(2 ** (-c
 
 // Decodes one batch into `rec`, advancing `topo`. Throws VeneerError; a failure inside the splits
 // leaves rec as it was and marks the topology failed (decode again from the base).
-function decodeBatch(bytes, topo, rec) {
+// Decodes one batch into topo and rec, as a generator: it yields after every `every` splits
+// (so that a caller can give the page a turn) and returns the batch's split count. The batch's
+// splits become visible (rec.splits) only once all of them decoded; a failure leaves rec as it
+// was and marks topo failed.
+function* decodeBatchSteps(bytes, topo, rec, every = Infinity) {
+  if (rec.filled !== rec.splits) throw new VeneerError('a batch is being decoded');
   if (topo.failed) throw corrupt(`an earlier batch failed (${topo.failed}); decode again from the base`);
   if (bytes.length < 8 || bytes[0] !== 0x56 || bytes[1] !== 0x4e || bytes[2] !== 0x53 || bytes[3] !== 0x42)
     throw corrupt('not a Veneer refinement batch (bad magic)');
@@ -882,14 +890,19 @@ function decodeBatch(bytes, topo, rec) {
     topo.failed = msg;
     return corrupt(msg);
   };
+  let sinceYield = 0;
   for (let i = 0; i < count; i++) {
+    if (++sinceYield > every) {
+      sinceYield = 1;
+      yield i;
+    }
     const err = topo.decodeSplit(d, m);
     if (err) throw fail(`batch split ${first + i}: ${err}`);
     if (d.overrun > 4) throw fail(`batch payload ends inside split ${first + i}`);
     const sd = topo.sd;
     if (topo.F + sd.triMat.length > 2 ** 27) throw fail('batch exceeds the triangle limit');
     // append the split to the record (dequantized)
-    const k = rec.splits;
+    const k = rec.filled;
     rec.sVertex = grow(rec.sVertex, k + 1);
     rec.sPos = grow(rec.sPos, (k + 1) * 6);
     rec.sError = grow(rec.sError, k + 1);
@@ -944,14 +957,35 @@ function decodeBatch(bytes, topo, rec) {
     rec.mvWedge = grow(rec.mvWedge, rec.mv + nm);
     for (let j = 0; j < nm; j++) rec.mvWedge[rec.mv++] = sd.moves[j];
     rec.sOff[o + 9] = rec.mv;
-    rec.splits++;
+    rec.filled++;
     topo.apply();
   }
   if (d.overrun > 4) throw fail('batch payload is truncated');
+  rec.splits = rec.filled;
   topo.batches++;
   topo.batchMajor = major;
   topo.models = m; // version 3: the next batch continues these models
   return count;
+}
+
+// The same, at once; returns the split count.
+function decodeBatch(bytes, topo, rec) {
+  const it = decodeBatchSteps(bytes, topo, rec);
+  for (;;) {
+    const step = it.next();
+    if (step.done) return step.value;
+  }
+}
+
+// Gives the page a turn (input, rendering, the tasks queued meanwhile) between slices of work:
+// a message to ourselves, a task queued behind the others (without setTimeout's 4 ms clamp, and
+// unlike scheduler.yield, which would run ahead of them).
+function yieldToPage() {
+  return new Promise((resolve) => {
+    const ch = new MessageChannel();
+    ch.port1.onmessage = () => { ch.port1.close(); resolve(); };
+    ch.port2.postMessage(0);
+  });
 }
 
 // ---------------------------------------------------------------- manifest
@@ -1145,7 +1179,9 @@ export class VeneerModel extends EventTarget {
   //   workerUrl, errorPixels (screen-space budget of update(), default 1), autoCoarsen (false),
   //   prefetch (batches fetched ahead, default 2), previews (texture the first frames with the
   //   manifest's small previews, then the full images; default true), previewsOnly (keep the
-  //   previews, never fetch the full images they stand for: thumbnails; default false).
+  //   previews, never fetch the full images they stand for: thumbnails; default false),
+  //   decodeSliceMs (the longest a batch decodes before giving the page a turn; default 8: a
+  //   32 KB batch takes about 30 ms on a desktop, several frames on a phone).
   // Events: 'base', 'progress', 'batch', 'error', and 'textures' twice: {full: false} when every
   // texture shows an image (texturesReady), {full: true} when none will change any more
   // (texturesFull)
@@ -1153,7 +1189,7 @@ export class VeneerModel extends EventTarget {
     super();
     this.url = new URL(url, globalThis.location ? globalThis.location.href : undefined).href.replace(/\/+$/, '');
     this.baseUrl = this.url + '/';
-    this.options = { errorPixels: 1, autoCoarsen: false, prefetch: 2, ...options };
+    this.options = { errorPixels: 1, autoCoarsen: false, prefetch: 2, decodeSliceMs: 8, ...options };
     this.fetch = options.fetch || globalThis.fetch.bind(globalThis);
     this.dracoPath = options.dracoPath || new URL('./node_modules/draco3d/', import.meta.url).href;
     this.workerUrl = options.workerUrl || new URL('./draco-worker.js', import.meta.url).href;
@@ -1163,6 +1199,7 @@ export class VeneerModel extends EventTarget {
     this.manifest = null;
     this.object = null;
     this.batchesDecoded = 0;
+    this.decodeYields = 0; // turns given to the page while decoding batches
     this._fetches = new Map();
     this._decodeChain = Promise.resolve();
     this._error = null;
@@ -1698,7 +1735,7 @@ export class VeneerModel extends EventTarget {
         const b = this.manifest.batches[k];
         if (bytes.length !== b.bytes) throw corrupt(`batch ${k} has ${bytes.length} bytes, the manifest says ${b.bytes}`);
         this.bytes += bytes.length;
-        const n = decodeBatch(bytes, this.topo, this.rec);
+        const n = await this._decodeInSlices(bytes);
         if (n !== b.splits) {
           this.topo.failed = `batch ${k} has ${n} splits, the manifest says ${b.splits}`;
           throw corrupt(this.topo.failed);
@@ -1712,7 +1749,25 @@ export class VeneerModel extends EventTarget {
     return chain;
   }
 
-  // Decodes from bytes already at hand (tests, benches, a stream of concatenated batches).
+  // Decodes a batch, giving the page a turn whenever options.decodeSliceMs have passed (checked
+  // every 64 splits), so that a large batch does not hold up rendering and input; its splits
+  // become visible together when the last one is decoded.
+  async _decodeInSlices(bytes) {
+    const it = decodeBatchSteps(bytes, this.topo, this.rec, 64);
+    let t0 = performance.now();
+    for (;;) {
+      const step = it.next();
+      if (step.done) return step.value;
+      if (performance.now() - t0 >= this.options.decodeSliceMs) {
+        this.decodeYields++;
+        await yieldToPage();
+        t0 = performance.now();
+      }
+    }
+  }
+
+  // Decodes from bytes already at hand (tests, benches, a stream of concatenated batches); not
+  // while fetchBatches is decoding.
   decodeBatchBytes(bytes) {
     const n = decodeBatch(bytes, this.topo, this.rec);
     this.batchesDecoded++;
@@ -1840,4 +1895,4 @@ export class VeneerModel extends EventTarget {
 }
 
 // For tests and benches.
-export const internal = { RangeDecoder, Grid, parseBaseHeader, finishBase, decodeBatch, Topology, Record, validateManifest };
+export const internal = { RangeDecoder, Grid, parseBaseHeader, finishBase, decodeBatch, decodeBatchSteps, Topology, Record, validateManifest };

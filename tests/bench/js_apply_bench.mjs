@@ -58,12 +58,35 @@ try {
         coarsenMs += performance.now() - t;
         reps++;
       }
+      // the longest the page waited for a turn while every batch was fetched and decoded (the
+      // textures loaded first): with the default slices (decodeSliceMs 8), and with whole
+      // batches at once (the decoder before)
+      const stall = async (options) => {
+        const s = new VeneerModel(`/v1/models/${id}`, options);
+        await s.load();
+        await s.texturesFull; // the images' own work is not the decoder's
+        let last = performance.now(), worst = 0, running = true;
+        const ch = new MessageChannel();
+        ch.port1.onmessage = () => {
+          const t = performance.now();
+          worst = Math.max(worst, t - last);
+          last = t;
+          if (running) ch.port2.postMessage(0);
+        };
+        ch.port2.postMessage(0);
+        await s.fetchBatches(s.manifest.batches.length);
+        running = false;
+        s.dispose();
+        return worst;
+      };
+      await stall({}); // a first pass pays for what any first pass pays (up to 0.5 s on SheenChair)
+      const stallWhole = await stall({ decodeSliceMs: Infinity }), stallSliced = await stall({});
       const glb = (await (await fetch(`/v1/models/${id}/lod.glb?level=full`)).arrayBuffer()).byteLength;
       const glbDraco = (await (await fetch(`/v1/models/${id}/lod.glb?level=full&draco=1`)).arrayBuffer()).byteLength;
       const all = m.bytes;
       m.dispose();
       return { splits: n, faces: m.manifest.full.faces, tBase, tTextured, firstBytes, images, firstImages, all, tFetchDecode, decodeMs, reps,
-        refine: (n * reps) / (refineMs / 1000), coarsen: (n * reps) / (coarsenMs / 1000), glb, glbDraco };
+        refine: (n * reps) / (refineMs / 1000), coarsen: (n * reps) / (coarsenMs / 1000), glb, glbDraco, stallSliced, stallWhole };
     }, e.id);
     const name = path.basename(e.file).replace(/\.[a-z]+$/, '');
     const kb = (b) => (b / 1024).toFixed(1) + ' KB';
@@ -72,7 +95,8 @@ try {
       `(${r.decodeMs.toFixed(1)} ms) | first render after ${kb(r.firstBytes)} geometry (${(r.firstBytes / (r.glb - r.images) * 100).toFixed(1)}% of the GLB's geometry), ` +
       `${kb(r.firstBytes + r.firstImages)} with texture previews (full textures: ${kb(r.firstBytes + r.images)}), vs full GLB ${kb(r.glb)} ` +
       `(Draco GLB ${kb(r.glbDraco)}); all batches ${kb(r.all)} | base ready in ${r.tBase.toFixed(0)} ms, textured in ${r.tTextured.toFixed(0)} ms, ` +
-      `all batches fetched+decoded in ${r.tFetchDecode.toFixed(0)} ms`);
+      `all batches fetched+decoded in ${r.tFetchDecode.toFixed(0)} ms | longest wait for a turn meanwhile ${r.stallSliced.toFixed(1)} ms ` +
+      `(whole batches at once: ${r.stallWhole.toFixed(1)} ms, ${(r.stallWhole / Math.max(r.stallSliced, 1e-3)).toFixed(1)}x)`);
   }
 } finally {
   await context.close().catch(() => {});

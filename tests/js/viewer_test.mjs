@@ -121,6 +121,39 @@ try {
       if (!ok) fail(`${name}: hash differs at ${k} splits`);
     });
 
+    // batches decode in slices that give the page its turns (decodeSliceMs 0: one every 64
+    // splits), the page never sees part of a batch, and the mesh comes out the same
+    const sliced = await withTimeout(page.evaluate(async (id) => {
+      const { VeneerModel } = await import('/web/veneer-client.mjs');
+      const m = new VeneerModel(`/v1/models/${id}`, { decodeSliceMs: 0 });
+      await m.load();
+      const ends = new Set([0]);
+      let end = 0, expected = 0; // a turn before every 65th, 129th, ... split of each batch
+      for (const b of m.manifest.batches) ends.add(end += b.splits), expected += Math.floor(Math.max(b.splits - 1, 0) / 64);
+      let turns = 0, partial = 0, running = true;
+      const ch = new MessageChannel();
+      ch.port1.onmessage = () => {
+        turns++;
+        if (!ends.has(m.decodedSplits)) partial++;
+        if (running) ch.port2.postMessage(0);
+      };
+      ch.port2.postMessage(0);
+      await m.fetchBatches(m.manifest.batches.length);
+      running = false;
+      m.setSplits(m.totalSplits);
+      const out = { turns, partial, yields: m.decodeYields, expected, splits: m.decodedSplits, hash: m.hash() };
+      m.dispose();
+      return out;
+    }, e.id), 120000, 'sliced decode');
+    {
+      const r = ref[total];
+      const ok = sliced.splits === total && sliced.hash.hash === r.hash && sliced.partial === 0 &&
+        sliced.yields === sliced.expected && (sliced.expected === 0 || sliced.turns >= sliced.yields / 2);
+      console.log(`${name}: sliced decode: ${sliced.yields} turns given (${sliced.expected} expected) while decoding ${total} splits, ` +
+        `the page ran ${sliced.turns} times and saw part of a batch ${sliced.partial} times, hash ${sliced.hash.hash}${ok ? '' : '  FAIL'}`);
+      if (!ok) fail(`${name}: sliced decode (${JSON.stringify(sliced)})`);
+    }
+
     // corrupt data is refused with an Error
     const refusals = await page.evaluate(async (id) => {
       const { VeneerModel } = await import('/web/veneer-client.mjs');
