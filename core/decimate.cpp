@@ -1174,7 +1174,7 @@ DecimateResult::DropHint Decimator::drop_hint() const {
     h.faces += sizes[i].second;
     ++h.parts;
     if (h.faces < need) continue;
-    const double x = sizes[i].first * 1.25;
+    const double x = std::max(sizes[i].first * 1.25, 1e-9);  // a part of one point: any positive value
     const double scale = std::pow(10.0, 1 - std::floor(std::log10(x)));  // two significant digits
     h.below = std::ceil(x * scale) / scale;
     return h;
