@@ -18,7 +18,6 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <numeric>
 #include <optional>
 
 #include "core/mesh_query.h"
@@ -360,8 +359,6 @@ class Decimator {
   // Deletes the next part if its live faces leave the count at the target or above; either way
   // it is no longer a candidate.
   void drop_next_part();
-  // DecimateResult::drop_hint for the mesh as it is
-  DecimateResult::DropHint drop_hint() const;
   std::vector<float> new_attr_;  // attributes for the kept wedge (general collapses)
   uint32_t new_attr_wedge_ = kNone;
   std::vector<uint32_t> list_;   // a triangle list being rebuilt
@@ -1129,59 +1126,6 @@ void Decimator::find_droppable_parts() {
   std::stable_sort(drops_.begin(), drops_.end(), [](const DropPart& a, const DropPart& b) { return a.cost < b.cost; });
 }
 
-DecimateResult::DropHint Decimator::drop_hint() const {
-  constexpr double kLargest = 0.1;  // parts up to a tenth of the diagonal count as small
-  const uint32_t nt = uint32_t(tpos_.size()), np = uint32_t(mesh_.positions.size());
-  std::vector<uint32_t> parent(np);
-  std::iota(parent.begin(), parent.end(), 0u);
-  auto find = [&](uint32_t x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
-  for (uint32_t t = 0; t < nt; ++t)
-    if (alive(t))
-      for (int k = 1; k < 3; ++k)
-        if (const uint32_t a = find(tpos_[t][0]), b = find(tpos_[t][k]); a != b) parent[b] = a;
-  struct Part {
-    V3 lo{kInf, kInf, kInf}, hi{-kInf, -kInf, -kInf};
-    size_t triangles = 0;
-  };
-  std::vector<uint32_t> label(np, kNone);
-  std::vector<Part> parts;
-  V3 lo{kInf, kInf, kInf}, hi{-kInf, -kInf, -kInf};
-  for (uint32_t t = 0; t < nt; ++t) {
-    if (!alive(t)) continue;
-    uint32_t& l = label[find(tpos_[t][0])];
-    if (l == kNone) l = uint32_t(parts.size()), parts.emplace_back();
-    Part& part = parts[l];
-    ++part.triangles;
-    for (uint32_t p : tpos_[t]) {
-      const V3 q = v3(mesh_.positions[p]);
-      part.lo = {std::min(part.lo.x, q.x), std::min(part.lo.y, q.y), std::min(part.lo.z, q.z)};
-      part.hi = {std::max(part.hi.x, q.x), std::max(part.hi.y, q.y), std::max(part.hi.z, q.z)};
-    }
-    lo = {std::min(lo.x, part.lo.x), std::min(lo.y, part.lo.y), std::min(lo.z, part.lo.z)};
-    hi = {std::max(hi.x, part.hi.x), std::max(hi.y, part.hi.y), std::max(hi.z, part.hi.z)};
-  }
-  const double diag = length(hi - lo);
-  if (parts.size() < 2 || !(diag > 0) || faces_ <= opt_.target_faces) return {};
-  std::vector<std::pair<double, size_t>> sizes;  // (diagonal / the model's, triangles)
-  for (const Part& part : parts) sizes.push_back({length(part.hi - part.lo) / diag, part.triangles});
-  std::sort(sizes.begin(), sizes.end());
-  const size_t need = faces_ - opt_.target_faces;
-  DecimateResult::DropHint h;
-  for (size_t i = 0; i + 1 < sizes.size() && sizes[i].first < kLargest; ++i) {  // never every part
-    h.faces += sizes[i].second;
-    ++h.parts;
-    if (h.faces < need) continue;
-    const double x = std::max(sizes[i].first * 1.25, 1e-9);  // a part of one point: any positive value
-    const double scale = std::pow(10.0, 1 - std::floor(std::log10(x)));  // two significant digits
-    h.below = std::ceil(x * scale) / scale;
-    return h;
-  }
-  return {};
-}
-
 void Decimator::drop_next_part() {
   const DropPart& d = drops_[next_drop_++];
   size_t live = 0;
@@ -1573,7 +1517,6 @@ Status Decimator::run(DecimateResult* out) {
     }
   }
   if (faces_ > opt_.target_faces) out->stop = opt_.paper ? StopReason::kThresholds : StopReason::kNoLegalCollapse;
-  if (faces_ > opt_.target_faces && !opt_.paper && !(opt_.drop_parts_below > 0)) out->drop_hint = drop_hint();
   out->faces_out = faces_;
   out->collapse_count = collapse_count_;
   out->max_error = error_max_;
@@ -1712,6 +1655,44 @@ std::optional<DecimateOptions> with_contrast(const Asset& input, const DecimateO
 }
 
 // The run on `mesh` (the input's, copied or moved in); `rest` is the input without its mesh.
+// DecimateResult::drop_hint for the decimated (compacted) mesh `m` and its target.
+DecimateResult::DropHint drop_hint(const Mesh& m, size_t target) {
+  constexpr double kLargest = 0.1;  // parts up to a tenth of the diagonal count as small
+  std::vector<uint32_t> part_of;
+  const size_t n_parts = connected_components(m, &part_of);
+  const double diag = bounding_box(m).diagonal();
+  if (n_parts < 2 || !(diag > 0) || m.triangle_count() <= target) return {};
+  struct Part {
+    V3 lo{kInf, kInf, kInf}, hi{-kInf, -kInf, -kInf};
+    size_t triangles = 0;
+  };
+  std::vector<Part> parts(n_parts);
+  for (size_t t = 0; t < m.triangles.size(); ++t) {
+    Part& part = parts[part_of[t]];
+    ++part.triangles;
+    for (uint32_t w : m.triangles[t]) {
+      const V3 q = v3(m.positions[m.wedge_position[w]]);
+      part.lo = {std::min(part.lo.x, q.x), std::min(part.lo.y, q.y), std::min(part.lo.z, q.z)};
+      part.hi = {std::max(part.hi.x, q.x), std::max(part.hi.y, q.y), std::max(part.hi.z, q.z)};
+    }
+  }
+  std::vector<std::pair<double, size_t>> sizes;  // (diagonal / the model's, triangles)
+  for (const Part& part : parts) sizes.push_back({length(part.hi - part.lo) / diag, part.triangles});
+  std::sort(sizes.begin(), sizes.end());
+  const size_t need = m.triangle_count() - target;
+  DecimateResult::DropHint h;
+  for (size_t i = 0; i + 1 < sizes.size() && sizes[i].first < kLargest; ++i) {  // never every part
+    h.faces += sizes[i].second;
+    ++h.parts;
+    if (h.faces < need) continue;
+    const double x = std::max(sizes[i].first * 1.25, 1e-9);  // a part of one point: any positive value
+    const double scale = std::pow(10.0, 1 - std::floor(std::log10(x)));  // two significant digits
+    h.below = std::ceil(x * scale) / scale;
+    return h;
+  }
+  return {};
+}
+
 Result<DecimateResult> run_decimator(Mesh mesh, Asset rest, const DecimateOptions& options) {
   DecimateResult r;
   {
@@ -1724,6 +1705,7 @@ Result<DecimateResult> run_decimator(Mesh mesh, Asset rest, const DecimateOption
   if (!options.keep_log) r.final_mesh = Mesh{};  // part of the log
   for (const MeshEdge& e : mesh_edges(r.asset.mesh))
     if (e.kind == EdgeKind::kSeam) ++r.seam_edges_out;
+  if (!options.paper && !(options.drop_parts_below > 0)) r.drop_hint = drop_hint(r.asset.mesh, options.target_faces);
   return r;
 }
 
