@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <cstdlib>
+#include <optional>
 #include <utility>
 
 #include "cli/cli_util.h"
@@ -12,6 +13,7 @@
 #include "core/io/export.h"
 #include "core/io/import.h"
 #include "core/json_text.h"
+#include "core/normal_refit.h"
 #include "core/progressive.h"
 #include "core/render/eval.h"
 
@@ -21,7 +23,7 @@ namespace {
 
 // --levels: one decimation down to the smallest level, recorded as vertex splits; each level is
 // a prefix of the splits, written as its own GLB.
-int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o) {
+int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o, const std::optional<core::NormalRefitOptions>& refit) {
   const size_t n = in.mesh.triangle_count();
   struct Wanted {
     std::string label;
@@ -89,6 +91,14 @@ int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o)
   for (const auto& w : wanted) {
     size_t k = pm.splits_for_target(w.faces);
     core::Asset lvl = core::level(pm, k);
+    core::NormalRefitStats rs;
+    if (refit) {
+      Status st = core::refit_normals(lvl.mesh, in.mesh, *refit, &rs);
+      if (!st.is_ok()) {
+        std::fprintf(stderr, "veneer simplify: level %s: %s\n", w.label.c_str(), st.message().c_str());
+        return 1;
+      }
+    }
     auto glb = core::export_glb(lvl, eo);
     if (!glb.is_ok()) {
       std::fprintf(stderr, "veneer simplify: level %s: %s\n", w.label.c_str(), glb.status().message().c_str());
@@ -104,7 +114,8 @@ int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o)
     std::fclose(f);
     double err = k < pm.splits.size() ? pm.splits[k].error : 0.0;
     nlohmann::json row = {{"level", w.label}, {"target", w.faces}, {"faces", lvl.mesh.triangle_count()},
-                          {"bytes", glb->size()}, {"error", err}, {"file", path}};
+                          {"bytes", glb->size()}, {"error", err}, {"file", path},
+                          {"normals_refit", bool(refit) && in.mesh.has_normals()}, {"wedges_added", rs.wedges_added}};
     std::printf("%-8s %9zu %9zu %11zu %10.3g", w.label.c_str(), w.faces, lvl.mesh.triangle_count(), glb->size(), err);
     if (args.has("eval")) {
       auto e = core::evaluate(in, lvl, core::EvalOptions{});
@@ -124,7 +135,7 @@ int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o)
 }  // namespace
 
 int run_simplify(int argc, char** argv) {
-  const std::vector<std::string> flags = {"paper", "help", "json", "draco", "eval", "late-reshape", "flat-textures"};
+  const std::vector<std::string> flags = {"paper", "help", "json", "draco", "eval", "late-reshape", "flat-textures", "keep-normals"};
   Args args(argc, argv, flags);
   if (args.has("help") || args.positional().size() != 2 ||
       (!args.has("faces") && !args.has("ratio") && !args.has("levels"))) {
@@ -150,6 +161,11 @@ int run_simplify(int argc, char** argv) {
                  "  --drop-parts-below F  default mode: a connected part smaller than F of the bounding-box\n"
                  "                  diagonal (e.g. 0.02) may be deleted whole when that is the cheapest change\n"
                  "                  left (default 0: every part is kept; not with --levels)\n"
+                 "  --keep-normals  default mode: keep the normals decimation interpolated, instead of taking\n"
+                 "                  them again from the input's surface (with hard edges where a rounded\n"
+                 "                  edge became a sharp one); uses less memory\n"
+                 "  --crease DEG    default mode: corners of one vertex whose input normals differ by more\n"
+                 "                  than this get a normal each (default 10)\n"
                  "  --draco         write KHR_draco_mesh_compression\n"
                  "  --texture IMG   base colour image for an OBJ without MTL\n"
                  "  --levels L,...  one GLB per level from a single decimation run (percentages or face counts)\n"
@@ -159,7 +175,7 @@ int run_simplify(int argc, char** argv) {
   }
   for (const auto& u : args.unknown({"paper", "help", "json", "draco", "faces", "ratio", "lambda", "alpha", "epsilon",
                                      "weight", "max-normal-angle", "texture-weight", "normal-weight", "late-reshape", "flat-textures", "texture", "levels", "eval",
-                                     "drop-parts-below"})) {
+                                     "drop-parts-below", "keep-normals", "crease"})) {
     std::fprintf(stderr, "veneer simplify: unknown option --%s\n", u.c_str());
     return 2;
   }
@@ -170,8 +186,25 @@ int run_simplify(int argc, char** argv) {
        ratio = args.number("ratio", -1),
        texture_weight = args.number("texture-weight", o.texture_weight),
        normal_weight = args.number("normal-weight", o.normal_weight),
-       drop_below = args.number("drop-parts-below", o.drop_parts_below);
-  if (!lambda || !alpha || !epsilon || !angle || !faces || !ratio || !texture_weight || !normal_weight || !drop_below) return 2;
+       drop_below = args.number("drop-parts-below", o.drop_parts_below),
+       crease = args.number("crease", core::NormalRefitOptions{}.crease_deg);
+  if (!lambda || !alpha || !epsilon || !angle || !faces || !ratio || !texture_weight || !normal_weight || !drop_below || !crease)
+    return 2;
+  if (!(*crease >= 0 && *crease <= 180)) {
+    std::fprintf(stderr, "veneer simplify: --crease is an angle in degrees, in [0,180]\n");
+    return 2;
+  }
+  if (args.has("paper") && (args.has("crease") || args.has("keep-normals"))) {
+    std::fprintf(stderr, "veneer simplify: --crease and --keep-normals are default-mode options (--paper keeps the "
+                         "normals its collapses give)\n");
+    return 2;
+  }
+  // default mode takes the normals again from the input after decimating (core/normal_refit.h)
+  std::optional<core::NormalRefitOptions> refit;
+  if (!args.has("paper") && !args.has("keep-normals")) {
+    refit.emplace();
+    refit->crease_deg = *crease;
+  }
   if (!(*drop_below >= 0 && *drop_below <= 1)) {
     std::fprintf(stderr, "veneer simplify: --drop-parts-below is a fraction of the bounding-box diagonal, in [0,1]\n");
     return 2;
@@ -225,7 +258,8 @@ int run_simplify(int argc, char** argv) {
     return 1;
   }
   size_t n = in->mesh.triangle_count();
-  if (args.has("levels")) return run_levels(args, *in, o);
+  if (args.has("levels")) return run_levels(args, *in, o, refit);
+  if (refit && !in->mesh.has_normals()) refit.reset();  // nothing to take
   o.target_faces = args.has("faces") ? size_t(*faces) : size_t(std::llround(*ratio * double(n)));
   ProgressBar bar("simplify");
   o.progress = [&](double f) {
@@ -233,12 +267,25 @@ int run_simplify(int argc, char** argv) {
     return true;
   };
   auto t0 = std::chrono::steady_clock::now();
-  auto r = core::decimate(std::move(*in), o);  // the input is not needed after this
+  // without a refit the input is not needed after decimating: it is moved in (no copy)
+  auto r = refit ? core::decimate(*in, o) : core::decimate(std::move(*in), o);
   double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   bar.done();
   if (!r.is_ok()) {
     std::fprintf(stderr, "veneer simplify: %s: %s\n", args.positional()[0].c_str(), r.status().message().c_str());
     return 1;
+  }
+  core::NormalRefitStats rs;
+  double refit_secs = 0;
+  if (refit) {
+    auto t1 = std::chrono::steady_clock::now();
+    Status st = core::refit_normals(r->asset.mesh, in->mesh, *refit, &rs);
+    refit_secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    if (!st.is_ok()) {
+      std::fprintf(stderr, "veneer simplify: %s: %s\n", args.positional()[0].c_str(), st.message().c_str());
+      return 1;
+    }
+    secs += refit_secs;
   }
   core::ExportOptions eo;
   eo.draco = args.has("draco");
@@ -255,7 +302,9 @@ int run_simplify(int argc, char** argv) {
                         {"stopped_by", core::stop_reason_name(r->stop)}, {"stage_reached", r->stage_reached},
                         {"seconds", secs}, {"seam_edges_in", r->seam_edges_in}, {"seam_edges_out", r->seam_edges_out},
                         {"max_error", r->max_error}, {"mean_error", r->mean_error}, {"collapses", r->collapse_count},
-                        {"parts_dropped", r->parts_dropped}, {"faces_dropped", r->faces_dropped}};
+                        {"parts_dropped", r->parts_dropped}, {"faces_dropped", r->faces_dropped},
+                        {"normals_refit", bool(refit)}, {"refit_seconds", refit_secs},
+                        {"wedges_added", rs.wedges_added}, {"wedges_out", r->asset.mesh.wedge_count()}};
     const auto& h = r->drop_hint;
     j["drop_parts_hint"] = h.below > 0 ? nlohmann::json{{"below", h.below}, {"parts", h.parts}, {"faces", h.faces}}
                                        : nlohmann::json(nullptr);
@@ -273,6 +322,9 @@ int run_simplify(int argc, char** argv) {
                 h.below, h.parts == 1 ? "it" : "them");
   std::printf("  seconds      %.3f (%.0f triangles/s)\n", secs, secs > 0 ? double(r->faces_in) / secs : 0.0);
   std::printf("  seam edges   %zu -> %zu\n", r->seam_edges_in, r->seam_edges_out);
+  if (refit)
+    std::printf("  normals      taken from the input in %.3f s; %zu corners sampled, %zu wedges added at creases\n",
+                refit_secs, rs.corners_sampled, rs.wedges_added);
   if (o.drop_parts_below > 0)
     std::printf("  parts        %zu deleted whole (%zu faces; smaller than %g of the diagonal)\n", r->parts_dropped,
                 r->faces_dropped, o.drop_parts_below);

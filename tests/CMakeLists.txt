@@ -26,6 +26,7 @@ add_executable(core_tests
   core/zip_test.cpp
   core/preview_test.cpp
   core/texture_contrast_test.cpp
+  core/normal_refit_test.cpp
 )
 target_link_libraries(core_tests PRIVATE veneer_test_support veneer_warnings
   TinyGLTF::TinyGLTF draco::draco PkgConfig::STB PkgConfig::PNG PkgConfig::TURBOJPEG GTest::gtest_main ${CMAKE_DL_LIBS})
@@ -68,7 +69,7 @@ set_tests_properties(gltf_validator_accepts_exports PROPERTIES TIMEOUT 600)
 
 add_test(NAME cli_reports_bad_files_in_one_line
   COMMAND ${CMAKE_COMMAND} -DVENEER=$<TARGET_FILE:veneer> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/output/cli
-    -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_errors.cmake)
+    -DDATA=${CMAKE_CURRENT_SOURCE_DIR}/data -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_errors.cmake)
 
 add_test(NAME threejs_loads_exports_in_chromium
   COMMAND ${CMAKE_COMMAND} -DVENEER=$<TARGET_FILE:veneer> -DNODE=${NODE_EXECUTABLE}

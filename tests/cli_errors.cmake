@@ -31,7 +31,9 @@ foreach(bad "--faces;4;--drop-parts-below;-1" "--faces;4;--drop-parts-below;x" "
             "--faces;4;--paper;--drop-parts-below;0.02"
             "--faces;0" "--faces;-5" "--faces;2.5" "--faces;1e20" "--ratio;nan" "--ratio;0" "--ratio;1.5"
             "--ratio;0.5;--lambda;nan" "--ratio;0.5;--alpha;inf" "--ratio;0.5;--max-normal-angle;0"
-            "--levels;nan" "--levels;50%,1e30" "--levels;2.5")
+            "--levels;nan" "--levels;50%,1e30" "--levels;2.5"
+            "--faces;4;--crease;200" "--faces;4;--crease;-1" "--faces;4;--crease;nan" "--faces;4;--paper;--crease;5"
+            "--faces;4;--paper;--keep-normals")
   execute_process(COMMAND "${VENEER}" simplify "${OUT}/two-tetrahedra.obj" "${OUT}/out.glb" ${bad}
                   RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
   string(STRIP "${err}" err)
@@ -78,6 +80,32 @@ execute_process(COMMAND "${VENEER}" simplify "${OUT}/two-tetrahedra.obj" "${OUT}
 string(JSON hinted_faces GET "${hinted}" faces_out)
 if(NOT rc EQUAL 0 OR NOT hinted_faces EQUAL 4)
   message(FATAL_ERROR "the hinted --drop-parts-below ${said_below} should reach 4 faces, got ${rc} ${hinted_faces}")
+endif()
+
+# default mode takes the normals again from the input (hard edges where the stool's rounded seat
+# edges were collapsed); --keep-normals keeps the interpolated ones, wedge for wedge
+set(stool "${DATA}/models/painted_wooden_stool/painted_wooden_stool_1k.gltf")
+execute_process(COMMAND "${VENEER}" simplify "${stool}" "${OUT}/stool.glb" --faces 121 --json
+                RESULT_VARIABLE rc OUTPUT_VARIABLE refit ERROR_QUIET)
+execute_process(COMMAND "${VENEER}" simplify "${stool}" "${OUT}/stool-kept.glb" --faces 121 --keep-normals --json
+                RESULT_VARIABLE rc2 OUTPUT_VARIABLE kept ERROR_QUIET)
+if(NOT rc EQUAL 0 OR NOT rc2 EQUAL 0)
+  message(FATAL_ERROR "veneer simplify of the stool failed: ${rc} ${rc2}")
+endif()
+string(JSON refit_on GET "${refit}" normals_refit)
+string(JSON refit_added GET "${refit}" wedges_added)
+string(JSON refit_wedges GET "${refit}" wedges_out)
+string(JSON refit_faces GET "${refit}" faces_out)
+string(JSON kept_on GET "${kept}" normals_refit)
+string(JSON kept_added GET "${kept}" wedges_added)
+string(JSON kept_wedges GET "${kept}" wedges_out)
+string(JSON kept_faces GET "${kept}" faces_out)
+math(EXPR expect_wedges "${kept_wedges} + ${refit_added}")
+if(NOT refit_on OR refit_added LESS 1 OR kept_on OR NOT kept_added EQUAL 0 OR NOT refit_wedges EQUAL expect_wedges
+   OR NOT refit_faces EQUAL kept_faces)
+  message(FATAL_ERROR "stool at 121 faces: expected the refit to add wedges to the same decimation and --keep-normals "
+                      "to add none, got ${refit_on} +${refit_added} (${refit_wedges} wedges, ${refit_faces} faces) and "
+                      "${kept_on} +${kept_added} (${kept_wedges} wedges, ${kept_faces} faces)")
 endif()
 
 # the summary counts the collapses taken, with or without the collapse log: each removes two

@@ -1,0 +1,46 @@
+// Normals of a decimated mesh taken again from the original surface.
+//
+// A collapse interpolates the new vertex's normal from the faces around it, and every later
+// collapse interpolates from those: after many collapses the normals have drifted from what the
+// original showed, and where a rounded edge (a bevel) was collapsed into a sharp one, the corner
+// keeps the bevel's average normal and spreads it over the large faces beside it (a dark or
+// bright wedge across a board or a seat). refit_normals() asks the original instead:
+//
+//   - for every triangle corner, the original's normal at a point a quarter of the way from the
+//     corner to the triangle's centroid (the closest point of an original face of the same
+//     material facing the same side, its wedge normals interpolated there);
+//   - the corners of each wedge are grouped by those normals (within crease_deg of the group's
+//     first, largest corner): one group keeps the wedge and takes the original's normal at the
+//     vertex itself (so a region decimation left alone gets its own normals back); each further
+//     group is a new wedge (a hard edge where the decimated surface folds) with the area-weighted
+//     mean of its corners' normals.
+//
+// Positions, UVs, colours, triangles' materials and parts stay as they are; wedges are only
+// appended. A mesh or reference without normals is left alone.
+#pragma once
+
+#include <cstddef>
+
+#include "core/asset.h"
+#include "core/status.h"
+
+namespace veneer::core {
+
+struct NormalRefitOptions {
+  double crease_deg = 10;  // corners whose original normals differ by more than this split a wedge
+  unsigned threads = 0;    // 0: the machine's cores (at most 8); the result is the same for any count
+};
+
+struct NormalRefitStats {
+  size_t wedges_in = 0;
+  size_t wedges_added = 0;   // hard edges made where the decimated surface folds
+  size_t corners_sampled = 0;
+  size_t samples_missed = 0;  // no original face of the material facing that way: normal kept
+};
+
+// `reference` is the mesh `mesh` was decimated from (the same model space). Errors: none from
+// well-formed meshes; kInvalidInput when a wedge or triangle index is out of range.
+Status refit_normals(Mesh& mesh, const Mesh& reference, const NormalRefitOptions& options = {},
+                     NormalRefitStats* stats = nullptr);
+
+}  // namespace veneer::core
