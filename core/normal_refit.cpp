@@ -67,16 +67,12 @@ class SurfaceIndex {
  public:
   explicit SurfaceIndex(const Mesh& ref) : ref_(ref) {
     const size_t nt = ref.triangles.size();
-    face_normal_.resize(nt);
     order_.resize(nt);
-    std::vector<V3> centroid(nt);
+    std::vector<Vec3> centroid(nt);
     for (size_t t = 0; t < nt; ++t) {
       const Tri& tr = ref.triangles[t];
-      const V3 a = pos(tr[0]), b = pos(tr[1]), c = pos(tr[2]);
-      V3 n = cross(b - a, c - a);
-      if (!normalize(n)) n = {0, 0, 0};
-      face_normal_[t] = n;
-      centroid[t] = (a + b + c) * (1.0 / 3.0);
+      const V3 c = (pos(tr[0]) + pos(tr[1]) + pos(tr[2])) * (1.0 / 3.0);
+      centroid[t] = {float(c.x), float(c.y), float(c.z)};
       order_[t] = uint32_t(t);
     }
     diag_ = bounding_box(ref).diagonal();
@@ -85,16 +81,19 @@ class SurfaceIndex {
       nodes_.resize(1);
       build(0, 0, uint32_t(nt), centroid);
     }
-    // what a query reads of each triangle, in leaf order (one cache line or so per triangle)
+    std::vector<Vec3>().swap(centroid);
+    // what a query reads of each triangle, in leaf order
     slots_.resize(nt);
     for (size_t i = 0; i < nt; ++i) {
-      const uint32_t t = order_[i];
+      const Tri& tr = ref.triangles[order_[i]];
       Slot& sl = slots_[i];
+      const V3 a = pos(tr[0]), b = pos(tr[1]), c = pos(tr[2]);
+      V3 n = cross(b - a, c - a);
+      if (!normalize(n)) n = {0, 0, 0};
       for (int k = 0; k < 3; ++k)
-        for (int a = 0; a < 3; ++a) sl.p[k * 3 + a] = ref.positions[ref.wedge_position[ref.triangles[t][k]]][a];
-      sl.n[0] = float(face_normal_[t].x), sl.n[1] = float(face_normal_[t].y), sl.n[2] = float(face_normal_[t].z);
-      sl.material = ref.triangle_material[t];
-      sl.tri = t;
+        for (int ax = 0; ax < 3; ++ax) sl.p[k * 3 + ax] = ref.positions[ref.wedge_position[tr[k]]][ax];
+      sl.n[0] = float(n.x), sl.n[1] = float(n.y), sl.n[2] = float(n.z);
+      sl.material = ref.triangle_material[order_[i]];
     }
   }
 
@@ -148,10 +147,9 @@ class SurfaceIndex {
     }
     if (best_t == kNone) return false;
     *hint = best_t;
-    const uint32_t t = slots_[best_t].tri;
-    const Tri& tr = ref_.triangles[t];
+    const Tri& tr = ref_.triangles[order_[best_t]];
     V3 n = v3(ref_.normal[tr[0]]) * bw[0] + v3(ref_.normal[tr[1]]) * bw[1] + v3(ref_.normal[tr[2]]) * bw[2];
-    if (!normalize(n)) n = face_normal_[t];
+    if (!normalize(n)) n = {slots_[best_t].n[0], slots_[best_t].n[1], slots_[best_t].n[2]};
     *out = n;
     return true;
   }
@@ -162,7 +160,7 @@ class SurfaceIndex {
   struct Slot {
     float p[9];  // the corners' positions
     float n[3];  // the unit face normal (0 for a degenerate face)
-    uint32_t material, tri;
+    uint32_t material;
   };
   struct Node {
     float lo[3], hi[3];
@@ -181,7 +179,7 @@ class SurfaceIndex {
   }
   // Fills nodes_[id] with triangles order_[first, first + count); children go in pairs, so an
   // inner node's right child is its left one + 1.
-  void build(uint32_t id, uint32_t first, uint32_t count, const std::vector<V3>& centroid) {
+  void build(uint32_t id, uint32_t first, uint32_t count, const std::vector<Vec3>& centroid) {
     Node nd;
     for (int a = 0; a < 3; ++a) nd.lo[a] = INFINITY, nd.hi[a] = -INFINITY;
     double clo[3] = {INFINITY, INFINITY, INFINITY}, chi[3] = {-INFINITY, -INFINITY, -INFINITY};
@@ -191,8 +189,8 @@ class SurfaceIndex {
         const Vec3& p = ref_.positions[ref_.wedge_position[ref_.triangles[t][k]]];
         for (int a = 0; a < 3; ++a) nd.lo[a] = std::min(nd.lo[a], p[a]), nd.hi[a] = std::max(nd.hi[a], p[a]);
       }
-      const double c[3] = {centroid[t].x, centroid[t].y, centroid[t].z};
-      for (int a = 0; a < 3; ++a) clo[a] = std::min(clo[a], c[a]), chi[a] = std::max(chi[a], c[a]);
+      const Vec3& c = centroid[t];
+      for (int a = 0; a < 3; ++a) clo[a] = std::min(clo[a], double(c[a])), chi[a] = std::max(chi[a], double(c[a]));
     }
     nd.first = first, nd.count = count;
     if (count <= 4) {
@@ -203,7 +201,7 @@ class SurfaceIndex {
     for (int a = 1; a < 3; ++a)
       if (chi[a] - clo[a] > chi[axis] - clo[axis]) axis = a;
     const uint32_t mid = first + count / 2;
-    auto key = [&](uint32_t t) { return axis == 0 ? centroid[t].x : axis == 1 ? centroid[t].y : centroid[t].z; };
+    auto key = [&](uint32_t t) { return centroid[t][axis]; };
     std::nth_element(order_.begin() + first, order_.begin() + mid, order_.begin() + first + count,
                      [&](uint32_t x, uint32_t y) { return key(x) < key(y); });
     const uint32_t left = uint32_t(nodes_.size());
@@ -215,7 +213,6 @@ class SurfaceIndex {
   }
 
   const Mesh& ref_;
-  std::vector<V3> face_normal_;
   std::vector<uint32_t> order_;
   std::vector<Node> nodes_;
   std::vector<Slot> slots_;
