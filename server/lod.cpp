@@ -5,6 +5,7 @@
 #include <map>
 
 #include "core/io/export.h"
+#include "core/normal_refit.h"
 #include "core/refine.h"
 #include "proto/proto.h"
 
@@ -40,6 +41,9 @@ Result<LodRequest> parse_lod_request(const std::multimap<std::string, std::strin
     } else if (k == "textures") {
       if (v != "full" && v != "preview") return invalid_input("textures is full or preview");
       r.preview_textures = v == "preview";
+    } else if (k == "normals") {
+      if (v != "record" && v != "refit") return invalid_input("normals is record or refit");
+      r.refit_normals = v == "refit";
     } else if (k == "faces") {
       ++given;
       if (v.empty() || v.size() > 12 || v.find_first_not_of("0123456789") != std::string::npos)
@@ -59,7 +63,7 @@ Result<LodRequest> parse_lod_request(const std::multimap<std::string, std::strin
       r.by_level = true;
       r.level = v;
     } else {
-      return invalid_input("unknown parameter '" + k.substr(0, 40) + "' (faces, level, ratio, draco, textures)");
+      return invalid_input("unknown parameter '" + k.substr(0, 40) + "' (faces, level, ratio, draco, textures, normals)");
     }
   }
   if (given != 1) return invalid_input("give exactly one of faces=N, level=NAME, ratio=R");
@@ -77,7 +81,8 @@ std::string lod_cache_name(const LodRequest& r, const nlohmann::json& info) {
   } else {
     key = "f" + std::to_string(r.faces);
   }
-  return "lod-" + key + (r.draco ? "-draco" : "") + (r.preview_textures ? "-preview" : "") + ".glb";
+  return "lod-" + key + (r.draco ? "-draco" : "") + (r.preview_textures ? "-preview" : "") + (r.refit_normals ? "-refit" : "") +
+         ".glb";
 }
 
 Result<std::vector<uint8_t>> materialize_lod(const Store& store, const std::string& id, const LodRequest& r) {
@@ -100,7 +105,8 @@ Result<std::vector<uint8_t>> materialize_lod(const Store& store, const std::stri
   if (!batches.is_array()) return corrupt("info.json has no batch list");
   for (const auto& b : batches) {
     const size_t have = state->pm.splits.size();
-    if (r.by_level ? have >= want_splits : state->pm.faces_at(have) > r.faces) break;
+    // a refit reads the normals off the full mesh: every batch
+    if (!r.refit_normals && (r.by_level ? have >= want_splits : state->pm.faces_at(have) > r.faces)) break;
     std::string file = b.value("file", "");
     if (!valid_relative_path(file)) return corrupt("bad batch name in info.json");
     auto bytes = store.read_file(id, file);
@@ -131,6 +137,11 @@ Result<std::vector<uint8_t>> materialize_lod(const Store& store, const std::stri
     im.bytes = std::move(*bytes);
   }
   asset->mesh = core::to_mesh(rm, pm);
+  if (r.refit_normals && k < pm.splits.size()) {
+    core::RenderMesh full = core::render_base(pm);
+    VENEER_RETURN_IF_ERROR(core::refine(full, pm, pm.splits.size()));
+    VENEER_RETURN_IF_ERROR(core::refit_normals(asset->mesh, core::to_mesh(full, pm)));
+  }
   core::ExportOptions eo;
   eo.draco = r.draco;
   return core::export_glb(*asset, eo);

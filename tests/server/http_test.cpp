@@ -274,6 +274,28 @@ void check_model(httplib::Client& c, const std::string& id, const core::Asset& o
     EXPECT_LT(small->body.size(), fullglb->body.size() / 2);
   }
   EXPECT_EQ(status_of(c.Get(("/v1/models/" + id + "/lod.glb?level=full&textures=tiny").c_str())), 400);
+  // normals=refit: the same triangles, positions and UVs as the level, the normals taken again from
+  // the full mesh (hard edges add wedges); at the full level there is nothing to refit
+  auto plain = c.Get(("/v1/models/" + id + "/lod.glb?faces=" + std::to_string(mid)).c_str());
+  auto refit = c.Get(("/v1/models/" + id + "/lod.glb?faces=" + std::to_string(mid) + "&normals=refit").c_str());
+  ASSERT_TRUE(plain && plain->status == 200 && refit && refit->status == 200) << body_of(refit);
+  save_served(id + "-mid-refit", refit->body);
+  auto pim = core::import_memory(bytes_of(plain->body), core::FileFormat::kGlb, {});
+  auto rim = core::import_memory(bytes_of(refit->body), core::FileFormat::kGlb, {});
+  ASSERT_TRUE(pim.is_ok() && rim.is_ok());
+  EXPECT_EQ(rim->mesh.triangle_count(), pim->mesh.triangle_count());
+  EXPECT_GE(rim->mesh.wedge_count(), pim->mesh.wedge_count());
+  if (pim->mesh.has_normals()) EXPECT_NE(refit->body, plain->body);
+  else EXPECT_EQ(refit->body, plain->body);  // nothing to refit (an OBJ without normals)
+  auto drop_normals = [](core::Mesh m) {
+    m.normal.clear();
+    return test::canonical_triangles(m);
+  };
+  EXPECT_EQ(drop_normals(rim->mesh), drop_normals(pim->mesh));
+  auto full_refit = c.Get(("/v1/models/" + id + "/lod.glb?level=full&normals=refit").c_str());
+  ASSERT_TRUE(full_refit && full_refit->status == 200);
+  EXPECT_EQ(full_refit->body, fullglb->body);
+  EXPECT_EQ(status_of(c.Get(("/v1/models/" + id + "/lod.glb?level=full&normals=smooth").c_str())), 400);
   // a ratio is a plain decimal number in [0, 1]
   for (const char* bad : {"0x1p-1", "%200.5", "inf", "nan", "1.5", "-0.1", "0.5abc"})
     EXPECT_EQ(status_of(c.Get(("/v1/models/" + id + "/lod.glb?ratio=" + bad).c_str())), 400) << bad;
