@@ -271,6 +271,7 @@ Status refit_normals(Mesh& mesh, const Mesh& reference, const NormalRefitOptions
   const unsigned threads = options.threads ? options.threads : std::max(1u, std::min(8u, std::thread::hardware_concurrency()));
 
   const SurfaceIndex index(reference);
+
   const double max_dist = 0.1 * index.diagonal();
   const double cos_crease = std::cos(std::clamp(options.crease_deg, 0.0, 180.0) * M_PI / 180.0);
   const size_t nt = mesh.triangles.size();
@@ -305,6 +306,7 @@ Status refit_normals(Mesh& mesh, const Mesh& reference, const NormalRefitOptions
   }
   std::vector<V3> sample(nt * 3);
   std::vector<uint8_t> sampled(nt * 3, 0);
+  std::vector<uint32_t> answer(nt * 3, 0);  // where each corner's sample was found: the vertex's query starts there
   parallel_slices(nt, threads, [&](unsigned, size_t begin, size_t end) {
     uint32_t hint = 0;
     for (size_t i = begin; i < end; ++i) {
@@ -317,6 +319,7 @@ Status refit_normals(Mesh& mesh, const Mesh& reference, const NormalRefitOptions
       for (int k = 0; k < 3; ++k) {
         const V3 q = corner[k] + (centroid - corner[k]) * 0.25;
         sampled[t * 3 + k] = index.normal_at(q, mesh.triangle_material[t], face_n[t], tie, max_dist, &hint, &sample[t * 3 + k]);
+        answer[t * 3 + k] = hint;
       }
     }
   });
@@ -354,7 +357,6 @@ Status refit_normals(Mesh& mesh, const Mesh& reference, const NormalRefitOptions
     std::vector<uint32_t> list;
     std::vector<V3> seed, sum;
     std::vector<double> group_area;
-    uint32_t hint = 0;
     for (size_t w = begin; w < end; ++w) {
       list.clear();
       for (uint32_t i = start[w]; i < start[w + 1]; ++i)
@@ -372,6 +374,7 @@ Status refit_normals(Mesh& mesh, const Mesh& reference, const NormalRefitOptions
         all_area += face_area[corners[i] / 3];
       }
       const uint32_t material = mesh.triangle_material[corners[list[0]] / 3];
+      uint32_t hint = answer[corners[list[0]]];
       const bool have_at = normalize(all_side) &&
                            index.normal_at(pos(uint32_t(w)), material, all_side, 0.0025 * all_area / 3, max_dist, &hint, &at);
       if (have_at) {
