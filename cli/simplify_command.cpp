@@ -156,6 +156,8 @@ int run_simplify(int argc, char** argv) {
                  "  --flat-textures default mode: every material's texture slides weigh the same, instead\n"
                  "                  of by the contrast of its base colour texture\n"
                  "  --normal-weight W   default mode: weight of the normal-turn term (default 0.003)\n"
+                 "  --distance-weight W default mode: weight of the removed vertex's distance to the new\n"
+                 "                  faces (default 3; 0 ranks by the quadrics' distance alone)\n"
                  "  --late-reshape  default mode: re-shape seams (stage 4) only when no other collapse\n"
                  "                  is left, instead of in the shared queue at its price\n"
                  "  --drop-parts-below F  default mode: a connected part smaller than F of the bounding-box\n"
@@ -174,7 +176,7 @@ int run_simplify(int argc, char** argv) {
     return args.has("help") ? 0 : 2;
   }
   for (const auto& u : args.unknown({"paper", "help", "json", "draco", "faces", "ratio", "lambda", "alpha", "epsilon",
-                                     "weight", "max-normal-angle", "texture-weight", "normal-weight", "late-reshape", "flat-textures", "texture", "levels", "eval",
+                                     "weight", "max-normal-angle", "texture-weight", "normal-weight", "distance-weight", "late-reshape", "flat-textures", "texture", "levels", "eval",
                                      "drop-parts-below", "keep-normals", "crease"})) {
     std::fprintf(stderr, "veneer simplify: unknown option --%s\n", u.c_str());
     return 2;
@@ -186,9 +188,11 @@ int run_simplify(int argc, char** argv) {
        ratio = args.number("ratio", -1),
        texture_weight = args.number("texture-weight", o.texture_weight),
        normal_weight = args.number("normal-weight", o.normal_weight),
+       distance_weight = args.number("distance-weight", o.distance_weight),
        drop_below = args.number("drop-parts-below", o.drop_parts_below),
        crease = args.number("crease", core::NormalRefitOptions{}.crease_deg);
-  if (!lambda || !alpha || !epsilon || !angle || !faces || !ratio || !texture_weight || !normal_weight || !drop_below || !crease)
+  if (!lambda || !alpha || !epsilon || !angle || !faces || !ratio || !texture_weight || !normal_weight || !distance_weight || !drop_below ||
+      !crease)
     return 2;
   if (!(*crease >= 0 && *crease <= 180)) {
     std::fprintf(stderr, "veneer simplify: --crease is an angle in degrees, in [0,180]\n");
@@ -218,8 +222,8 @@ int run_simplify(int argc, char** argv) {
     std::fprintf(stderr, "veneer simplify: --drop-parts-below does not go with --paper (the paper's method deletes no parts)\n");
     return 2;
   }
-  if (!(*texture_weight >= 0) || !(*normal_weight >= 0)) {
-    std::fprintf(stderr, "veneer simplify: --texture-weight and --normal-weight must be >= 0\n");
+  if (!(*texture_weight >= 0) || !(*normal_weight >= 0) || !(*distance_weight >= 0)) {
+    std::fprintf(stderr, "veneer simplify: --texture-weight, --normal-weight and --distance-weight must be >= 0\n");
     return 2;
   }
   if (!(*lambda >= 0 && *lambda <= 1) || !(*alpha > 0) || !(*epsilon >= 0) || !(*angle > 0 && *angle <= 180) ||
@@ -240,6 +244,7 @@ int run_simplify(int argc, char** argv) {
   o.max_normal_angle_deg = *angle;
   o.texture_weight = *texture_weight;
   o.normal_weight = *normal_weight;
+  o.distance_weight = *distance_weight;
   o.early_reshape = !args.has("late-reshape");
   o.texture_contrast = !args.has("flat-textures");
   o.drop_parts_below = *drop_below;

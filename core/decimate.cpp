@@ -816,7 +816,7 @@ double Decimator::attribute_cost(const Candidate& c) const {
   const uint32_t u = c.removed, v = c.kept;
   const bool use_uv = opt_.texture_weight > 0 && !mesh_.uv.empty();
   const bool use_normal = opt_.normal_weight > 0 && mesh_.has_normals();
-  if (!use_uv && !use_normal) return 0;
+  if (!use_uv && !use_normal && !(opt_.distance_weight > 0)) return 0;
   const size_t ni = 2 * mesh_.uv.size();  // the normal's place in new_attr_
   const bool new_attr = c.rule == kGeneral && new_attr_wedge_ != kNone;
   // attribute i of wedge w after the collapse
@@ -857,8 +857,8 @@ double Decimator::attribute_cost(const Candidate& c) const {
     for (uint32_t t : tris(v)) add(t);
   double total = 0;
   // vertex x's old place seen through the closest new face of the chart of wedge w_new: how far
-  // the texture slid (UV distance times the face's length per UV unit) and how much the normal
-  // turned (times the face's size), squared
+  // it lies from the new faces, how far the texture slid (UV distance times the face's length
+  // per UV unit) and how much the normal turned (times the face's size), squared
   auto deviation = [&](uint32_t x, uint32_t w_old, uint32_t w_new, double weight) {
     const V3 px = v3(mesh_.positions[x]);
     double best = kInf, bw_best[3] = {0, 0, 0};
@@ -877,7 +877,7 @@ double Decimator::attribute_cost(const Candidate& c) const {
     if (!found) return;
     const Face& f = *found;
     const double* bw = bw_best;
-    double cost = 0;
+    double cost = opt_.distance_weight * best * best;
     if (use_uv) {
       double tu[3], tv[3];
       for (int k = 0; k < 3; ++k) tu[k] = attr(f.w[k], 0), tv[k] = attr(f.w[k], 1);
@@ -1450,7 +1450,8 @@ Status Decimator::run(DecimateResult* out) {
   max_shape_ = pushed_max_shape_ > 0 ? pushed_max_shape_ : kInf;
 
   const bool attribute_terms = !opt_.paper && ((opt_.texture_weight > 0 && !mesh_.uv.empty()) ||
-                                               (opt_.normal_weight > 0 && mesh_.has_normals()));
+                                               (opt_.normal_weight > 0 && mesh_.has_normals()) ||
+                                               opt_.distance_weight > 0);
   size_t steps = 0, total = nt > opt_.target_faces ? nt - opt_.target_faces : 0;
   out->stop = StopReason::kTargetReached;
   for (size_t s = 0; s < stages.size() && faces_ > opt_.target_faces; ++s) {
@@ -1635,6 +1636,7 @@ Status check_input(const Mesh& m) {
 
 // The options decimate() refuses (kInvalidInput), before it touches the input.
 Status check_options(const DecimateOptions& o) {
+  if (!(o.distance_weight >= 0) || !std::isfinite(o.distance_weight)) return invalid_input("distance_weight must be >= 0");
   if (!(o.drop_parts_below >= 0) || !std::isfinite(o.drop_parts_below))
     return invalid_input("drop_parts_below must be a fraction of the bounding-box diagonal (0 keeps every part)");
   if (o.drop_parts_below > 0 && o.keep_log)

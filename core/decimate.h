@@ -64,7 +64,13 @@
 // the closest new face of its chart: the texture slide (the UV of the first set there minus the
 // wedge's own, times the face's object-space length per UV unit: how far a texture feature
 // moves) and the normal turn (the interpolated normal minus the wedge's own, times the face's
-// size), squared, area-weighted like E_shape and scaled by texture_weight and normal_weight.
+// size), squared, area-weighted like E_shape and scaled by texture_weight and normal_weight. The
+// same search gives a third term, distance_weight times the squared distance from that old place
+// to the new faces: the quadrics measure how far the new vertex lies from the old planes, not how
+// far the old surface lies from the new one, so cutting a board's corner off along its edge (the
+// kept vertex is in the top's and the front's planes; only the thin side's plane is missed) was
+// cheap; with it, painted_wooden_stool at 68 faces keeps its seat (unlit RMS 9.77 -> 8.86) and the
+// furniture set's geometric mean falls by 2.4% unlit and 2.8% lit (docs/bench/peers.md).
 // Flat regions, which cost nothing geometrically, then keep the triangles their texture and
 // their soft normals need. The texture slide of a face is weighed by its material's texture
 // contrast as well (core/texture_contrast.h): the mean squared luminance gradient of its base
@@ -130,6 +136,9 @@ struct DecimateOptions {
   // above); 0 and 0 rank by geometry alone. Ignored in paper mode.
   double texture_weight = 0.2;
   double normal_weight = 0.003;
+  // Default mode: weight of the removed vertex's distance to the faces the collapse leaves (see
+  // above), squared and area-weighted like E_shape; 0 leaves it out. Ignored in paper mode.
+  double distance_weight = 3;
   // Default mode: a factor on texture_weight per material (an index into Asset::materials; a
   // material past the end, or an empty list, has 1). When it is empty and texture_contrast is
   // true, decimate() fills it with texture_contrast(input) (core/texture_contrast.h): how much a

@@ -33,7 +33,7 @@ foreach(bad "--faces;4;--drop-parts-below;-1" "--faces;4;--drop-parts-below;x" "
             "--ratio;0.5;--lambda;nan" "--ratio;0.5;--alpha;inf" "--ratio;0.5;--max-normal-angle;0"
             "--levels;nan" "--levels;50%,1e30" "--levels;2.5"
             "--faces;4;--crease;200" "--faces;4;--crease;-1" "--faces;4;--crease;nan" "--faces;4;--paper;--crease;5"
-            "--faces;4;--paper;--keep-normals")
+            "--faces;4;--paper;--keep-normals" "--faces;4;--distance-weight;-1" "--faces;4;--distance-weight;inf")
   execute_process(COMMAND "${VENEER}" simplify "${OUT}/two-tetrahedra.obj" "${OUT}/out.glb" ${bad}
                   RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
   string(STRIP "${err}" err)

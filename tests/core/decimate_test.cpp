@@ -10,6 +10,7 @@
 #include "core/io/import.h"
 #include "core/mesh_query.h"
 #include "core/progressive.h"
+#include "core/render/eval.h"
 #include "tests/core/test_paths.h"
 #include "tests/support/mesh_factory.h"
 
@@ -813,6 +814,33 @@ std::string furniture_name(const ::testing::TestParamInfo<Furniture>& info) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Set, FurnitureDecimation, ::testing::ValuesIn(kFurniture), furniture_name);
+
+// The removed vertex's distance to the new faces (DecimateOptions::distance_weight): the quadrics
+// alone let a collapse cut a thin board's corner off (the kept vertex lies in the top's and the
+// front's planes), and painted_wooden_stool at 68 faces lost a quarter of its seat that way.
+TEST(Decimate, TheRemovedVertexsDistanceToTheNewFacesKeepsTheStoolsSeat) {
+  auto in = core::import_file(test::data_dir() + "/models/painted_wooden_stool/painted_wooden_stool_1k.gltf", {});
+  ASSERT_TRUE(in.is_ok()) << in.status().to_string();
+  core::DecimateOptions with, without;
+  with.target_faces = without.target_faces = 68;
+  without.distance_weight = 0;
+  ASSERT_GT(with.distance_weight, 0);
+  auto a = core::decimate(*in, with), b = core::decimate(*in, without);
+  ASSERT_TRUE(a.is_ok() && b.is_ok());
+  EXPECT_LE(a->faces_out, 68u);
+  EXPECT_LE(b->faces_out, 68u);
+  core::EvalOptions eo;
+  eo.width = 400, eo.height = 300;
+  eo.modes = {core::RenderMode::kUnlit};
+  auto ea = core::evaluate(*in, a->asset, eo), eb = core::evaluate(*in, b->asset, eo);
+  ASSERT_TRUE(ea.is_ok() && eb.is_ok());
+  const double rms_with = ea->summary[0].mean_rms, rms_without = eb->summary[0].mean_rms;
+  EXPECT_LT(rms_with, 0.95 * rms_without) << rms_with << " against " << rms_without;
+  // and the outline stays closer to the original's, seen from above (views 8 and 9)
+  ASSERT_EQ(ea->views.size(), 10u);
+  EXPECT_LT(ea->views[8].coverage_difference + ea->views[9].coverage_difference,
+            eb->views[8].coverage_difference + eb->views[9].coverage_difference);
+}
 
 }  // namespace
 }  // namespace veneer

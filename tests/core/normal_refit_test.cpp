@@ -103,9 +103,12 @@ double worst_flat_corner_deg(const core::Mesh& m) {
   return worst;
 }
 
+// distance_weight 0: the ranking these cases were chosen with, where the roundings collapse into
+// sharp edges by these face counts (the default ranking keeps them longer)
 core::Mesh decimated_board(const core::Asset& board, size_t faces) {
   core::DecimateOptions o;
   o.target_faces = faces;
+  o.distance_weight = 0;
   auto r = core::decimate(board, o);
   EXPECT_TRUE(r.is_ok()) << r.status().to_string();
   return r.is_ok() ? r->asset.mesh : core::Mesh{};
@@ -153,6 +156,7 @@ TEST(NormalRefit, TheDecimatedStoolIsLitCloserToTheOriginal) {
   ASSERT_TRUE(in.is_ok()) << in.status().to_string();
   core::DecimateOptions o;
   o.target_faces = 121;
+  o.distance_weight = 0;  // as decimated_board()
   auto r = core::decimate(*in, o);
   ASSERT_TRUE(r.is_ok()) << r.status().to_string();
   core::Asset refit = r->asset;
