@@ -6,60 +6,12 @@
 #include <thread>
 #include <vector>
 
+#include "core/geometry_internal.h"
+
 namespace veneer::core {
 namespace {
 
-struct V3 {
-  double x, y, z;
-};
-V3 v3(const Vec3& p) { return {p[0], p[1], p[2]}; }
-V3 operator-(V3 a, V3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-V3 operator+(V3 a, V3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-V3 operator*(V3 a, double s) { return {a.x * s, a.y * s, a.z * s}; }
-double dot(V3 a, V3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-V3 cross(V3 a, V3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
-double length(V3 a) { return std::sqrt(dot(a, a)); }
-bool normalize(V3& a) {
-  double l = length(a);
-  if (!(l > 1e-30) || !std::isfinite(l)) return false;
-  a = a * (1.0 / l);
-  return true;
-}
-
-// The closest point of triangle abc to p, as barycentric weights (Ericson, Real-Time Collision
-// Detection, 5.1.5).
-void closest_on_triangle(V3 p, V3 a, V3 b, V3 c, double w[3]) {
-  const V3 ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = dot(ab, ap), d2 = dot(ac, ap);
-  if (d1 <= 0 && d2 <= 0) { w[0] = 1, w[1] = 0, w[2] = 0; return; }
-  const V3 bp = p - b;
-  const double d3 = dot(ab, bp), d4 = dot(ac, bp);
-  if (d3 >= 0 && d4 <= d3) { w[0] = 0, w[1] = 1, w[2] = 0; return; }
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
-    const double v = d1 / (d1 - d3);
-    w[0] = 1 - v, w[1] = v, w[2] = 0;
-    return;
-  }
-  const V3 cp = p - c;
-  const double d5 = dot(ab, cp), d6 = dot(ac, cp);
-  if (d6 >= 0 && d5 <= d6) { w[0] = 0, w[1] = 0, w[2] = 1; return; }
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
-    const double t = d2 / (d2 - d6);
-    w[0] = 1 - t, w[1] = 0, w[2] = t;
-    return;
-  }
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    const double t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    w[0] = 0, w[1] = 1 - t, w[2] = t;
-    return;
-  }
-  const double den = 1.0 / (va + vb + vc);
-  const double v = vb * den, t = vc * den;
-  w[0] = 1 - v - t, w[1] = v, w[2] = t;
-}
+using namespace geom;
 
 // The reference's triangles in a bounding volume hierarchy (median splits, leaves of up to four
 // triangles) for closest-point queries.
@@ -112,7 +64,7 @@ class SurfaceIndex {
       if (!(facing > 0)) return;
       const V3 a{sl.p[0], sl.p[1], sl.p[2]}, b{sl.p[3], sl.p[4], sl.p[5]}, c{sl.p[6], sl.p[7], sl.p[8]};
       double w[3];
-      closest_on_triangle(q, a, b, c, w);
+      if (!closest_weights(q, a, b, c, w)) return;
       const V3 d = a * w[0] + b * w[1] + c * w[2] - q;
       const double key = dot(d, d) + tie * (1 - facing);
       if (key < best || (key == best && t < best_t)) {  // ties by index: the same answer in any order

@@ -43,13 +43,17 @@ foreach(bad "--faces;4;--drop-parts-below;-1" "--faces;4;--drop-parts-below;x" "
   endif()
   message(STATUS "simplify ${bad}: ${err}")
 endforeach()
-execute_process(COMMAND "${VENEER}" simplify "${OUT}/two-tetrahedra.obj" "${OUT}/out.glb" --faces 4 --json
-                RESULT_VARIABLE rc OUTPUT_VARIABLE kept ERROR_QUIET)
-execute_process(COMMAND "${VENEER}" simplify "${OUT}/two-tetrahedra.obj" "${OUT}/out.glb" --faces 4 --drop-parts-below 0.02 --json
-                RESULT_VARIABLE rc2 OUTPUT_VARIABLE dropped ERROR_QUIET)
-if(NOT rc EQUAL 0 OR NOT rc2 EQUAL 0)
-  message(FATAL_ERROR "veneer simplify of two tetrahedra failed: ${rc} ${rc2}")
-endif()
+# veneer simplify IN OUT ARGS... --json, which must exit 0; its JSON summary in ${var}
+function(simplify_json var in out)
+  execute_process(COMMAND "${VENEER}" simplify "${in}" "${out}" ${ARGN} --json
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE json ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "veneer simplify ${in} ${ARGN} failed (${rc}): ${err}")
+  endif()
+  set(${var} "${json}" PARENT_SCOPE)
+endfunction()
+simplify_json(kept "${OUT}/two-tetrahedra.obj" "${OUT}/out.glb" --faces 4)
+simplify_json(dropped "${OUT}/two-tetrahedra.obj" "${OUT}/out.glb" --faces 4 --drop-parts-below 0.02)
 string(JSON kept_faces GET "${kept}" faces_out)
 string(JSON dropped_faces GET "${dropped}" faces_out)
 string(JSON dropped_parts GET "${dropped}" parts_dropped)
@@ -85,13 +89,8 @@ endif()
 # default mode takes the normals again from the input (hard edges where the stool's rounded seat
 # edges were collapsed); --keep-normals keeps the interpolated ones, wedge for wedge
 set(stool "${DATA}/models/painted_wooden_stool/painted_wooden_stool_1k.gltf")
-execute_process(COMMAND "${VENEER}" simplify "${stool}" "${OUT}/stool.glb" --faces 121 --json
-                RESULT_VARIABLE rc OUTPUT_VARIABLE refit ERROR_QUIET)
-execute_process(COMMAND "${VENEER}" simplify "${stool}" "${OUT}/stool-kept.glb" --faces 121 --keep-normals --json
-                RESULT_VARIABLE rc2 OUTPUT_VARIABLE kept ERROR_QUIET)
-if(NOT rc EQUAL 0 OR NOT rc2 EQUAL 0)
-  message(FATAL_ERROR "veneer simplify of the stool failed: ${rc} ${rc2}")
-endif()
+simplify_json(refit "${stool}" "${OUT}/stool.glb" --faces 121)
+simplify_json(kept "${stool}" "${OUT}/stool-kept.glb" --faces 121 --keep-normals)
 string(JSON refit_on GET "${refit}" normals_refit)
 string(JSON refit_added GET "${refit}" wedges_added)
 string(JSON refit_wedges GET "${refit}" wedges_out)

@@ -1,0 +1,48 @@
+// Double-precision vector helpers and the closest point of a triangle, shared by core's mesh
+// algorithms (decimate.cpp, normal_refit.cpp). Internal to core: no other layer includes it.
+#pragma once
+
+#include <cmath>
+
+#include "core/asset.h"
+
+namespace veneer::core::geom {
+
+struct V3 {
+  double x, y, z;
+};
+inline V3 v3(const Vec3& p) { return {p[0], p[1], p[2]}; }
+inline V3 operator-(V3 a, V3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+inline V3 operator+(V3 a, V3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+inline V3 operator*(V3 a, double s) { return {a.x * s, a.y * s, a.z * s}; }
+inline double dot(V3 a, V3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+inline V3 cross(V3 a, V3 b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
+inline double length(V3 a) { return std::sqrt(dot(a, a)); }
+
+// Scales a to unit length; false (a unchanged) when it has none.
+inline bool normalize(V3& a) {
+  const double l = length(a);
+  if (!(l > 1e-30) || !std::isfinite(l)) return false;
+  a = a * (1.0 / l);
+  return true;
+}
+
+// The point of triangle (a, b, cc) closest to p, as barycentric weights w (Ericson, Real-Time
+// Collision Detection, 5.1.5). False when the weights are not finite (a degenerate triangle).
+inline bool closest_weights(V3 p, V3 a, V3 b, V3 cc, double w[3]) {
+  V3 ab = b - a, ac = cc - a, ap = p - a;
+  double d1 = dot(ab, ap), d2 = dot(ac, ap);
+  V3 bp = p - b, cp = p - cc;
+  double d3 = dot(ab, bp), d4 = dot(ac, bp), d5 = dot(ab, cp), d6 = dot(ac, cp);
+  double vc = d1 * d4 - d3 * d2, vb = d5 * d2 - d1 * d6, va = d3 * d6 - d5 * d4;
+  if (d1 <= 0 && d2 <= 0) { w[0] = 1; w[1] = 0; w[2] = 0; }
+  else if (d3 >= 0 && d4 <= d3) { w[0] = 0; w[1] = 1; w[2] = 0; }
+  else if (vc <= 0 && d1 >= 0 && d3 <= 0) { double s = d1 / (d1 - d3); w[0] = 1 - s; w[1] = s; w[2] = 0; }
+  else if (d6 >= 0 && d5 <= d6) { w[0] = 0; w[1] = 0; w[2] = 1; }
+  else if (vb <= 0 && d2 >= 0 && d6 <= 0) { double s = d2 / (d2 - d6); w[0] = 1 - s; w[1] = 0; w[2] = s; }
+  else if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) { double s = (d4 - d3) / ((d4 - d3) + (d5 - d6)); w[0] = 0; w[1] = 1 - s; w[2] = s; }
+  else { double den = 1.0 / (va + vb + vc); w[1] = vb * den; w[2] = vc * den; w[0] = 1 - w[1] - w[2]; }
+  return std::isfinite(w[0] + w[1] + w[2]);
+}
+
+}  // namespace veneer::core::geom
