@@ -73,7 +73,8 @@ class SurfaceIndex {
         bw[0] = w[0], bw[1] = w[1], bw[2] = w[2];
       }
     };
-    // queries come in mesh order, so the last answer is usually close: it bounds the search
+    // queries come in Morton order or start from a corner's answer, so the hint is usually close:
+    // it bounds the search
     if (*hint < slots_.size()) consider(*hint);
     struct Entry {
       uint32_t node;

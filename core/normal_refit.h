@@ -9,11 +9,19 @@
 //   - for every triangle corner, the original's normal at a point a quarter of the way from the
 //     corner to the triangle's centroid (the closest point of an original face of the same
 //     material facing the same side, its wedge normals interpolated there);
-//   - the corners of each wedge are grouped by those normals (within crease_deg of the group's
-//     first, largest corner): one group keeps the wedge and takes the original's normal at the
-//     vertex itself (so a region decimation left alone gets its own normals back); each further
-//     group is a new wedge (a hard edge where the decimated surface folds) with the area-weighted
-//     mean of its corners' normals.
+//   - when every corner of a wedge is within crease_deg of the original's normal at the vertex
+//     itself, the surface is smooth there and the wedge takes that normal (a region decimation
+//     left alone gets its own normals back, a coarse smooth original stays smooth);
+//   - otherwise (a fold) its corners are grouped by their normals, each group seeded by its
+//     largest face and holding the corners within crease_deg of the seed: the first group keeps
+//     the wedge (with the vertex's normal if that agrees with the group's mean, else the mean),
+//     each further group is a new wedge, a hard edge, with the area-weighted mean of its corners.
+//
+// The queries go through a bounding volume hierarchy of the original, on up to `threads` cores;
+// ties between equally close faces go to the same one whatever the order, so the result does not
+// depend on the thread count. `veneer simplify` runs this after core::decimate in default mode
+// (docs/bench/peers.md has what it does to the quality table), and the server does for
+// lod.glb?normals=refit.
 //
 // Positions, UVs, colours, triangles' materials and parts stay as they are; wedges are only
 // appended. A mesh or reference without normals is left alone.
