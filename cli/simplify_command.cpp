@@ -88,12 +88,14 @@ int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o,
   std::printf("%-8s %9s %9s %11s %10s", "level", "target", "faces", "bytes", "error");
   if (args.has("eval")) std::printf(" %10s %10s", "RMS unlit", "RMS lit");
   std::printf("  file\n");
+  std::optional<core::NormalReference> reference;  // the input indexed once for every level's refit
+  if (refit) reference.emplace(in.mesh);
   for (const auto& w : wanted) {
     size_t k = pm.splits_for_target(w.faces);
     core::Asset lvl = core::level(pm, k);
     core::NormalRefitStats rs;
     if (refit) {
-      Status st = core::refit_normals(lvl.mesh, in.mesh, *refit, &rs);
+      Status st = core::refit_normals(lvl.mesh, *reference, *refit, &rs);
       if (!st.is_ok()) {
         std::fprintf(stderr, "veneer simplify: level %s: %s\n", w.label.c_str(), st.message().c_str());
         return 1;

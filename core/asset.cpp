@@ -74,4 +74,19 @@ Bounds bounding_box(const Mesh& mesh) {
   return b;
 }
 
+Status check_mesh(const Mesh& m) {
+  if (m.triangle_material.size() != m.triangles.size() || m.triangle_part.size() != m.triangles.size())
+    return invalid_input("per-triangle arrays do not match the triangle count");
+  for (const auto& set : m.uv)
+    if (set.size() != m.wedge_count()) return invalid_input("a UV set does not match the wedge count");
+  if ((!m.normal.empty() && m.normal.size() != m.wedge_count()) || (!m.color.empty() && m.color.size() != m.wedge_count()))
+    return invalid_input("wedge attributes do not match the wedge count");
+  for (uint32_t p : m.wedge_position)
+    if (p >= m.positions.size()) return invalid_input("a wedge names a position out of range");
+  for (const Tri& t : m.triangles)
+    for (uint32_t w : t)
+      if (w >= m.wedge_count()) return invalid_input("a triangle names a wedge out of range");
+  return Status::ok();
+}
+
 }  // namespace veneer::core

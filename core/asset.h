@@ -25,6 +25,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/status.h"
+
 namespace veneer::core {
 
 using Vec2 = std::array<float, 2>;
@@ -103,6 +105,12 @@ struct Bounds {
 };
 
 Bounds bounding_box(const Mesh& mesh);  // of the positions a triangle uses
+
+// kInvalidInput unless every per-triangle array (materials, parts) matches the triangle count,
+// every per-wedge array (positions, each UV set, normals, colours) the wedge count, and every
+// index is in range (a wedge's position, a triangle's wedges). For meshes handed to core's
+// algorithms by a caller, which then index them without further checks.
+Status check_mesh(const Mesh& mesh);
 Bounds point_bounds(const std::vector<Vec3>& points);  // of every point
 
 // A copy of everything in `asset` but its mesh (left empty): for results that carry a new mesh

@@ -1588,19 +1588,9 @@ namespace {
 
 // The input checks both overloads make.
 Status check_input(const Mesh& m) {
-  if (m.triangle_material.size() != m.triangles.size() || m.triangle_part.size() != m.triangles.size())
-    return invalid_input("per-triangle arrays do not match the triangle count");
-  for (const auto& set : m.uv)
-    if (set.size() != m.wedge_count()) return invalid_input("a UV set does not match the wedge count");
-  if ((!m.normal.empty() && m.normal.size() != m.wedge_count()) || (!m.color.empty() && m.color.size() != m.wedge_count()))
-    return invalid_input("wedge attributes do not match the wedge count");
+  VENEER_RETURN_IF_ERROR(check_mesh(m));
   if (m.triangles.size() > 0x55555555u)  // the queue names an edge by triangle * 3 + corner
     return invalid_input("more triangles than the decimator can index");
-  for (uint32_t p : m.wedge_position)
-    if (p >= m.positions.size()) return invalid_input("a wedge names a position out of range");
-  for (const Tri& t : m.triangles)
-    for (uint32_t w : t)
-      if (w >= m.wedge_count()) return invalid_input("a triangle names a wedge out of range");
   for (const Tri& t : m.triangles)
     if (m.wedge_position[t[0]] == m.wedge_position[t[1]] || m.wedge_position[t[1]] == m.wedge_position[t[2]] ||
         m.wedge_position[t[0]] == m.wedge_position[t[2]])
@@ -1630,7 +1620,6 @@ std::optional<DecimateOptions> with_contrast(const Asset& input, const DecimateO
   return weighed;
 }
 
-// The run on `mesh` (the input's, copied or moved in); `rest` is the input without its mesh.
 // DecimateResult::drop_hint for the decimated (compacted) mesh `m` and its target.
 DecimateResult::DropHint drop_hint(const Mesh& m, size_t target) {
   constexpr double kLargest = 0.1;  // parts up to a tenth of the diagonal count as small
@@ -1669,6 +1658,7 @@ DecimateResult::DropHint drop_hint(const Mesh& m, size_t target) {
   return {};
 }
 
+// The run on `mesh` (the input's, copied or moved in); `rest` is the input without its mesh.
 Result<DecimateResult> run_decimator(Mesh mesh, Asset rest, const DecimateOptions& options) {
   DecimateResult r;
   {

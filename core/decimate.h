@@ -229,8 +229,9 @@ struct DecimateResult {
 
 // Decimates `input` to options.target_faces (or as close as the rules allow).
 // Preconditions: none on the mesh (locked regions are detected); wedge arrays consistent.
-// Errors: kInvalidInput for inconsistent arrays or options it refuses (drop_parts_below negative,
-// NaN, or with keep_log or paper); kCancelled when progress returns false.
+// Errors: kInvalidInput for inconsistent arrays (check_mesh() in core/asset.h, and degenerate
+// triangles) or options it refuses (drop_parts_below negative, NaN, or with keep_log or paper;
+// distance_weight negative or not finite); kCancelled when progress returns false.
 Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& options);
 
 // The same, decimating the input's own mesh instead of a copy of it: the peak memory is lower by

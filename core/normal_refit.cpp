@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -188,18 +189,6 @@ uint64_t morton(V3 p, const Bounds& b, double span) {
   return spread(q(p.x, b.min[0])) | spread(q(p.y, b.min[1])) << 1 | spread(q(p.z, b.min[2])) << 2;
 }
 
-Status check_indices(const Mesh& m, const char* what) {
-  const size_t nw = m.wedge_count(), np = m.positions.size();
-  if (m.has_normals() && m.normal.size() != nw) return invalid_input(std::string(what) + ": normal count differs from wedge count");
-  if (m.triangle_material.size() != m.triangles.size()) return invalid_input(std::string(what) + ": material count differs from triangle count");
-  for (uint32_t p : m.wedge_position)
-    if (p >= np) return invalid_input(std::string(what) + ": wedge position out of range");
-  for (const Tri& t : m.triangles)
-    for (uint32_t w : t)
-      if (w >= nw) return invalid_input(std::string(what) + ": triangle wedge out of range");
-  return Status::ok();
-}
-
 // Runs fn(slice, begin, end) over [0, n) in at most `threads` contiguous slices (fewer for a
 // small n), slice 0 on this thread.
 template <class Fn>
@@ -213,17 +202,38 @@ void parallel_slices(size_t n, unsigned threads, Fn fn) {
 
 }  // namespace
 
+struct NormalReference::Impl {
+  explicit Impl(const Mesh& m) : reference(m), check(check_mesh(m)) {
+    if (check.is_ok() && usable()) index.emplace(m);
+  }
+  bool usable() const { return reference.has_normals() && !reference.triangles.empty(); }
+  const Mesh& reference;
+  Status check;
+  std::optional<SurfaceIndex> index;
+};
+
+NormalReference::NormalReference(const Mesh& reference) : impl_(std::make_unique<const Impl>(reference)) {}
+NormalReference::~NormalReference() = default;
+
 Status refit_normals(Mesh& mesh, const Mesh& reference, const NormalRefitOptions& options, NormalRefitStats* stats) {
+  if (!mesh.has_normals() || mesh.triangles.empty()) {  // nothing to refit: no index to build
+    if (stats) *stats = NormalRefitStats{mesh.wedge_count()};
+    return Status::ok();
+  }
+  return refit_normals(mesh, NormalReference(reference), options, stats);
+}
+
+Status refit_normals(Mesh& mesh, const NormalReference& prepared, const NormalRefitOptions& options, NormalRefitStats* stats) {
   NormalRefitStats st;
   st.wedges_in = mesh.wedge_count();
   if (stats) *stats = st;
-  if (!mesh.has_normals() || !reference.has_normals() || mesh.triangles.empty() || reference.triangles.empty())
-    return Status::ok();
-  if (Status s = check_indices(mesh, "mesh"); !s.is_ok()) return s;
-  if (Status s = check_indices(reference, "reference"); !s.is_ok()) return s;
+  const NormalReference::Impl& ref = *prepared.impl_;
+  if (!ref.check.is_ok()) return ref.check.with_context("reference");
+  if (!mesh.has_normals() || mesh.triangles.empty() || !ref.usable()) return Status::ok();
+  if (Status s = check_mesh(mesh); !s.is_ok()) return s.with_context("mesh");
   const unsigned threads = options.threads ? options.threads : std::max(1u, std::min(8u, std::thread::hardware_concurrency()));
 
-  const SurfaceIndex index(reference);
+  const SurfaceIndex& index = *ref.index;
 
   const double max_dist = 0.1 * index.diagonal();
   const double cos_crease = std::cos(std::clamp(options.crease_deg, 0.0, 180.0) * M_PI / 180.0);

@@ -28,6 +28,7 @@
 #pragma once
 
 #include <cstddef>
+#include <memory>
 
 #include "core/asset.h"
 #include "core/status.h"
@@ -46,9 +47,31 @@ struct NormalRefitStats {
   size_t samples_missed = 0;  // no original face of the material facing that way: normal kept
 };
 
-// `reference` is the mesh `mesh` was decimated from (the same model space). Errors: none from
-// well-formed meshes; kInvalidInput when a wedge or triangle index is out of range.
+// `reference` is the mesh `mesh` was decimated from (the same model space). Errors:
+// kInvalidInput when either fails check_mesh() (core/asset.h: an array that does not match its
+// count, an index out of range), with "mesh: " or "reference: " in front of the message; `mesh`
+// is then unchanged.
 Status refit_normals(Mesh& mesh, const Mesh& reference, const NormalRefitOptions& options = {},
+                     NormalRefitStats* stats = nullptr);
+
+// The reference indexed once, for several meshes refitted against it (the levels of one model):
+// refit_normals(mesh, prepared, ...) gives what refit_normals(mesh, reference, ...) gives,
+// without building the index again. It keeps a reference to `reference`, which must outlive it;
+// a reference that fails check_mesh() makes every refit against it return that error.
+class NormalReference {
+ public:
+  explicit NormalReference(const Mesh& reference);
+  ~NormalReference();
+  NormalReference(const NormalReference&) = delete;
+  NormalReference& operator=(const NormalReference&) = delete;
+
+ private:
+  friend Status refit_normals(Mesh&, const NormalReference&, const NormalRefitOptions&, NormalRefitStats*);
+  struct Impl;
+  std::unique_ptr<const Impl> impl_;
+};
+
+Status refit_normals(Mesh& mesh, const NormalReference& reference, const NormalRefitOptions& options = {},
                      NormalRefitStats* stats = nullptr);
 
 }  // namespace veneer::core

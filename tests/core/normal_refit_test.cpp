@@ -228,6 +228,27 @@ TEST(NormalRefit, TheResultIsTheSameOnOneThreadAndOnSeveral) {
   EXPECT_EQ(one.wedge_position, three.wedge_position);
 }
 
+TEST(NormalRefit, APreparedReferenceGivesWhatTheMeshGivesForEveryLevel) {
+  const core::Asset board = make_rounded_board(16);
+  const core::NormalReference prepared(board.mesh);
+  for (size_t faces : {60, 120, 400}) {
+    core::Mesh a = decimated_board(board, faces), b = a;
+    core::NormalRefitStats sa, sb;
+    ASSERT_TRUE(core::refit_normals(a, board.mesh, {}, &sa).is_ok());
+    ASSERT_TRUE(core::refit_normals(b, prepared, {}, &sb).is_ok());
+    EXPECT_EQ(a.normal, b.normal) << faces;
+    EXPECT_EQ(a.triangles, b.triangles) << faces;
+    EXPECT_EQ(sa.wedges_added, sb.wedges_added) << faces;
+  }
+  core::Mesh bad = board.mesh;
+  bad.wedge_position[0] = uint32_t(bad.positions.size());
+  const core::NormalReference broken(bad);
+  core::Mesh m = board.mesh;
+  const Status s = core::refit_normals(m, broken);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidInput) << s.to_string();
+  EXPECT_NE(s.message().find("reference: "), std::string::npos) << s.message();
+}
+
 TEST(NormalRefit, TheBackOfATwoSidedCardAndOtherMaterialsAreNotSampled) {
   // a card 0.1 thick: its front (+z, material 0) at z = 0, its back (-z) at z = -0.1, and a
   // decal of material 1 (normals tilted 45 degrees) on the front; the decal and the back come
@@ -270,6 +291,13 @@ TEST(NormalRefit, OutOfRangeIndicesAndMissingNormalsAreHandled) {
   core::Mesh m = board.mesh;
   s = core::refit_normals(m, bad);
   EXPECT_EQ(s.code(), StatusCode::kInvalidInput) << s.to_string();
+  core::Mesh short_uvs = board.mesh;  // a UV set one short: a new wedge would copy past its end
+  short_uvs.uv.assign(1, std::vector<core::Vec2>(short_uvs.wedge_count() - 1, core::Vec2{0, 0}));
+  const core::Mesh kept = short_uvs;
+  s = core::refit_normals(short_uvs, board.mesh);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidInput) << s.to_string();
+  EXPECT_NE(s.message().find("mesh: "), std::string::npos) << s.message();
+  EXPECT_EQ(short_uvs.normal, kept.normal);
   core::Mesh bare = board.mesh;
   bare.normal.clear();
   core::NormalRefitStats st;
