@@ -279,14 +279,15 @@ class Decimator {
   // true without the remaining tests: the caller queues c again at that cost.
   bool legal(const Candidate& c, double bound = kInf, double* priced = nullptr);
   // Face t after the collapse (u and v at pnew) is not degenerate and its normal turns by less
-  // than acos(cos_max).
-  bool geometry_ok(uint32_t t, uint32_t u, uint32_t v, V3 pnew, double cos_max) const;
+  // than acos(cos_max). Either way the face as it would be goes to after_ (the first 64), where
+  // attribute_cost() reads it.
+  bool geometry_ok(uint32_t t, uint32_t u, uint32_t v, V3 pnew, double cos_max);
   bool uv_ok(uint32_t t, const Candidate& c);
   uint32_t mapped(uint32_t w, Rule rule);
   void interpolate_attributes(const Candidate& c);
   // Default mode: the attribute terms of the ranking (decimate.h) for a candidate legal()
   // accepted (they read the wedge map and attributes legal() left).
-  double attribute_cost(const Candidate& c) const;
+  double attribute_cost(const Candidate& c);
   void perform(const Candidate& c, int stage);
   // The relaxation stage (decimate.h) a collapse taken in queue `pass` needed.
   int relaxation_of(const Candidate& c, size_t pass) const;
@@ -351,6 +352,16 @@ class Decimator {
   // Deletes the next part if its live faces leave the count at the target or above; either way
   // it is no longer a candidate.
   void drop_next_part();
+  // legal()'s surviving faces as they would be after the collapse, in tris(u), tris(v) order
+  struct AfterFace {
+    V3 q[3];
+    double a3;  // twice the area
+    uint32_t t;
+    uint32_t w[3];  // attribute_cost(): the wedges after the collapse
+    double tw;      // attribute_cost(): the material's texture weight
+  };
+  std::array<AfterFace, 64> after_;
+  size_t n_after_ = 0;
   std::vector<float> new_attr_;  // attributes for the kept wedge (general collapses)
   uint32_t new_attr_wedge_ = kNone;
   std::vector<uint32_t> list_;   // a triangle list being rebuilt
@@ -628,6 +639,7 @@ bool Decimator::legal(const Candidate& c, double bound, double* priced) {
   auto on_edge = [&](uint32_t t) { return t == ef[0] || (nef > 1 && t == ef[1]); };
   // seam re-shaping may turn face normals as far in the shared queue as in the last stage
   const double cos_max = c.rule == kFree ? std::min(cos_max_angle_, cos_free_angle_) : cos_max_angle_;
+  n_after_ = 0;
   for (uint32_t t : tris(u))
     if (!on_edge(t) && !geometry_ok(t, u, v, c.pos, cos_max)) return false;
   if (c.rule == kGeneral)  // v moves and its wedge changes; seam rules leave v's faces alone
@@ -651,8 +663,10 @@ bool Decimator::legal(const Candidate& c, double bound, double* priced) {
   return true;
 }
 
-bool Decimator::geometry_ok(uint32_t t, uint32_t u, uint32_t v, V3 pnew, double cos_max) const {
-  V3 q_old[3], q_new[3];
+bool Decimator::geometry_ok(uint32_t t, uint32_t u, uint32_t v, V3 pnew, double cos_max) {
+  V3 q_old[3], scratch[3];
+  AfterFace* f = n_after_ < after_.size() ? &after_[n_after_++] : nullptr;
+  V3* q_new = f ? f->q : scratch;
   for (int k = 0; k < 3; ++k) {
     uint32_t p = tpos_[t][k];
     q_old[k] = v3(mesh_.positions[p]);
@@ -661,6 +675,7 @@ bool Decimator::geometry_ok(uint32_t t, uint32_t u, uint32_t v, V3 pnew, double 
   V3 n_old = cross(q_old[1] - q_old[0], q_old[2] - q_old[0]);
   V3 n_new = cross(q_new[1] - q_new[0], q_new[2] - q_new[0]);
   double l_old = length(n_old), l_new = length(n_new);
+  if (f) f->a3 = l_new, f->t = t;
   if (l_new <= 1e-14 * l_old || l_new == 0) return false;  // degenerate
   return !(l_old > 0 && dot(n_old, n_new) < cos_max * l_old * l_new);
 }
@@ -786,7 +801,7 @@ void Decimator::interpolate_attributes(const Candidate& c) {
 }
 
 
-double Decimator::attribute_cost(const Candidate& c) const {
+double Decimator::attribute_cost(const Candidate& c) {
   const uint32_t u = c.removed, v = c.kept;
   const bool use_uv = opt_.texture_weight > 0 && !mesh_.uv.empty();
   const bool use_normal = opt_.normal_weight > 0 && mesh_.has_normals();
@@ -799,36 +814,23 @@ double Decimator::attribute_cost(const Candidate& c) const {
     if (i < ni) return mesh_.uv[i / 2][w][i % 2];
     return mesh_.normal[w][i - ni];
   };
-  // the faces around the collapse as they will be (the two on the edge go)
-  struct Face {
-    V3 q[3];
-    uint32_t w[3];
-    double a3;  // twice the area
-    double tw;  // its material's texture weight
-  };
-  Face faces[64];
-  size_t nf = 0;
-  auto add = [&](uint32_t t) {
-    const Corners& tp = tpos_[t];
-    bool hu = false, hv = false;
-    for (uint32_t p : tp) hu |= p == u, hv |= p == v;
-    if ((hu && hv) || nf == 64) return;
-    Face& f = faces[nf];
+  // the faces around the collapse as they will be (the two on the edge go): legal() tested
+  // them and left their corners and areas, all positive, in after_
+  using Face = AfterFace;
+  const Face* faces = after_.data();
+  const size_t nf = n_after_;
+  for (size_t i = 0; i < nf; ++i) {
+    AfterFace& f = after_[i];
+    const Corners& tp = tpos_[f.t];
     for (int k = 0; k < 3; ++k) {
-      uint32_t w = mesh_.triangles[t][k];
+      uint32_t w = mesh_.triangles[f.t][k];
       if (tp[k] == u)
         for (const auto& [from, to] : wedge_map_)
           if (from == w && to != kNone) w = to;
       f.w[k] = w;
-      f.q[k] = (tp[k] == u || tp[k] == v) ? c.pos : v3(mesh_.positions[tp[k]]);
     }
-    f.a3 = length(cross(f.q[1] - f.q[0], f.q[2] - f.q[0]));
-    f.tw = texture_weight_of(mesh_.triangle_material[t]);
-    if (f.a3 > 0) ++nf;
-  };
-  for (uint32_t t : tris(u)) add(t);
-  if (c.rule == kGeneral)  // v's own faces change only when v moves
-    for (uint32_t t : tris(v)) add(t);
+    f.tw = texture_weight_of(mesh_.triangle_material[f.t]);
+  }
   double total = 0;
   // vertex x's old place seen through the closest new face of the chart of wedge w_new: how far
   // it lies from the new faces, how far the texture slid (UV distance times the face's length
