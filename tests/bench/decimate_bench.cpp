@@ -743,6 +743,18 @@ int main(int argc, char** argv) {
        << md_cell(c.openmesh, c, true) << " | " << ratio_text(c, false) << " | "
        << (c.veneer.ok ? c.veneer.note : c.veneer.error) << " |\n";
   }
+  // the dated notes below the table (every "## " section of the existing file, written by hand
+  // between full runs) are carried over, so regenerating the table never loses them
+  std::string notes;
+  {
+    std::ifstream old(out_path);
+    std::stringstream buf;
+    buf << old.rdbuf();
+    const std::string text = buf.str();
+    const size_t at = text.find("\n## ");
+    if (at != std::string::npos) notes = text.substr(at + 1);
+  }
+  if (!notes.empty()) md << "\n" << notes;
   std::ofstream f(out_path);
   if (!f) {
     std::fprintf(stderr, "bench_decimate: cannot write %s\n", out_path.c_str());

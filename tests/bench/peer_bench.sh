@@ -164,6 +164,11 @@ VENEER_REV=$(git_revision)
 
 # ---- helpers ----
 COMMANDS_LOG=$WORK/commands.log
+# The "## Notes" section of an existing output (dated notes written by hand between full runs) is
+# carried over into every rewrite, so regenerating the tables never loses them.
+NOTES_KEPT=$WORK/notes.md
+: >"$NOTES_KEPT"
+[ -f "$OUT" ] && awk '/^## Notes$/ { on = 1 } /^## Methods$/ { on = 0 } on' "$OUT" >"$NOTES_KEPT"
 : >"$COMMANDS_LOG"
 now() { date +%s.%N; }
 elapsed() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.2f", b - a }'; }
@@ -368,6 +373,7 @@ write_md() {
   echo
   verdicts
   echo
+  if [ -s "$NOTES_KEPT" ]; then cat "$NOTES_KEPT"; fi
   cat <<'EOF'
 ## Methods
 
