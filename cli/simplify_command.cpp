@@ -13,7 +13,7 @@
 #include "core/io/export.h"
 #include "core/io/import.h"
 #include "core/json_text.h"
-#include "core/normal_refit.h"
+#include "core/surface_refit.h"
 #include "core/progressive.h"
 #include "core/render/eval.h"
 
@@ -23,7 +23,8 @@ namespace {
 
 // --levels: one decimation down to the smallest level, recorded as vertex splits; each level is
 // a prefix of the splits, written as its own GLB.
-int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o, const std::optional<core::NormalRefitOptions>& refit) {
+int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o, const std::optional<core::NormalRefitOptions>& refit,
+               const std::optional<core::PositionFitOptions>& fit) {
   const size_t n = in.mesh.triangle_count();
   struct Wanted {
     std::string label;
@@ -88,13 +89,20 @@ int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o,
   std::printf("%-8s %9s %9s %11s %10s", "level", "target", "faces", "bytes", "error");
   if (args.has("eval")) std::printf(" %10s %10s", "RMS unlit", "RMS lit");
   std::printf("  file\n");
-  std::optional<core::NormalReference> reference;  // the input indexed once for every level's refit
-  if (refit) reference.emplace(in.mesh);
+  std::optional<core::SurfaceReference> reference;  // the input indexed once for every level's fit
+  if (refit || fit) reference.emplace(in.mesh);
   for (const auto& w : wanted) {
     size_t k = pm.splits_for_target(w.faces);
     core::Asset lvl = core::level(pm, k);
     core::NormalRefitStats rs;
-    if (refit) {
+    if (fit) {
+      Status st = core::fit_positions(lvl.mesh, *reference, *fit);
+      if (!st.is_ok()) {
+        std::fprintf(stderr, "veneer simplify: level %s: %s\n", w.label.c_str(), st.message().c_str());
+        return 1;
+      }
+    }
+    if (refit && in.mesh.has_normals()) {
       Status st = core::refit_normals(lvl.mesh, *reference, *refit, &rs);
       if (!st.is_ok()) {
         std::fprintf(stderr, "veneer simplify: level %s: %s\n", w.label.c_str(), st.message().c_str());
@@ -117,7 +125,8 @@ int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o,
     double err = k < pm.splits.size() ? pm.splits[k].error : 0.0;
     nlohmann::json row = {{"level", w.label}, {"target", w.faces}, {"faces", lvl.mesh.triangle_count()},
                           {"bytes", glb->size()}, {"error", err}, {"file", path},
-                          {"normals_refit", bool(refit) && in.mesh.has_normals()}, {"wedges_added", rs.wedges_added}};
+                          {"positions_fit", bool(fit)}, {"normals_refit", bool(refit) && in.mesh.has_normals()},
+                          {"wedges_added", rs.wedges_added}};
     std::printf("%-8s %9zu %9zu %11zu %10.3g", w.label.c_str(), w.faces, lvl.mesh.triangle_count(), glb->size(), err);
     if (args.has("eval")) {
       auto e = core::evaluate(in, lvl, core::EvalOptions{});
@@ -137,7 +146,7 @@ int run_levels(const Args& args, const core::Asset& in, core::DecimateOptions o,
 }  // namespace
 
 int run_simplify(int argc, char** argv) {
-  const std::vector<std::string> flags = {"paper", "help", "json", "draco", "eval", "late-reshape", "flat-textures", "keep-normals"};
+  const std::vector<std::string> flags = {"paper", "help", "json", "draco", "eval", "late-reshape", "flat-textures", "keep-normals", "keep-positions"};
   Args args(argc, argv, flags);
   if (args.has("help") || args.positional().size() != 2 ||
       (!args.has("faces") && !args.has("ratio") && !args.has("levels"))) {
@@ -167,7 +176,9 @@ int run_simplify(int argc, char** argv) {
                  "                  left (default 0: every part is kept; not with --levels)\n"
                  "  --keep-normals  default mode: keep the normals decimation interpolated, instead of taking\n"
                  "                  them again from the input's surface (with hard edges where a rounded\n"
-                 "                  edge became a sharp one); uses less memory\n"
+                 "                  edge became a sharp one); with --keep-positions uses less memory\n"
+                 "  --keep-positions default mode: keep the positions decimation placed, instead of fitting\n"
+                 "                  them to the input's surface (chords across curves and bevels)\n"
                  "  --crease DEG    default mode: corners of one vertex whose input normals differ by more\n"
                  "                  than this get a normal each (default 10)\n"
                  "  --draco         write KHR_draco_mesh_compression\n"
@@ -179,7 +190,7 @@ int run_simplify(int argc, char** argv) {
   }
   for (const auto& u : args.unknown({"paper", "help", "json", "draco", "faces", "ratio", "lambda", "alpha", "epsilon",
                                      "weight", "max-normal-angle", "texture-weight", "normal-weight", "distance-weight", "late-reshape", "flat-textures", "texture", "levels", "eval",
-                                     "drop-parts-below", "keep-normals", "crease"})) {
+                                     "drop-parts-below", "keep-normals", "keep-positions", "crease"})) {
     std::fprintf(stderr, "veneer simplify: unknown option --%s\n", u.c_str());
     return 2;
   }
@@ -200,17 +211,20 @@ int run_simplify(int argc, char** argv) {
     std::fprintf(stderr, "veneer simplify: --crease is an angle in degrees, in [0,180]\n");
     return 2;
   }
-  if (args.has("paper") && (args.has("crease") || args.has("keep-normals"))) {
-    std::fprintf(stderr, "veneer simplify: --crease and --keep-normals are default-mode options (--paper keeps the "
-                         "normals its collapses give)\n");
+  if (args.has("paper") && (args.has("crease") || args.has("keep-normals") || args.has("keep-positions"))) {
+    std::fprintf(stderr, "veneer simplify: --crease, --keep-normals and --keep-positions are default-mode options "
+                         "(--paper keeps the positions and normals its collapses give)\n");
     return 2;
   }
-  // default mode takes the normals again from the input after decimating (core/normal_refit.h)
+  // default mode fits the positions, then the normals, to the input after decimating
+  // (core/surface_refit.h)
   std::optional<core::NormalRefitOptions> refit;
   if (!args.has("paper") && !args.has("keep-normals")) {
     refit.emplace();
     refit->crease_deg = *crease;
   }
+  std::optional<core::PositionFitOptions> fit;
+  if (!args.has("paper") && !args.has("keep-positions")) fit.emplace();
   if (!(*drop_below >= 0 && *drop_below <= 1)) {
     std::fprintf(stderr, "veneer simplify: --drop-parts-below is a fraction of the bounding-box diagonal, in [0,1]\n");
     return 2;
@@ -265,7 +279,7 @@ int run_simplify(int argc, char** argv) {
     return 1;
   }
   size_t n = in->mesh.triangle_count();
-  if (args.has("levels")) return run_levels(args, *in, o, refit);
+  if (args.has("levels")) return run_levels(args, *in, o, refit, fit);
   if (refit && !in->mesh.has_normals()) refit.reset();  // nothing to take
   o.target_faces = args.has("faces") ? size_t(*faces) : size_t(std::llround(*ratio * double(n)));
   ProgressBar bar("simplify");
@@ -274,8 +288,8 @@ int run_simplify(int argc, char** argv) {
     return true;
   };
   auto t0 = std::chrono::steady_clock::now();
-  // without a refit the input is not needed after decimating: it is moved in (no copy)
-  auto r = refit ? core::decimate(*in, o) : core::decimate(std::move(*in), o);
+  // without a fit the input is not needed after decimating: it is moved in (no copy)
+  auto r = refit || fit ? core::decimate(*in, o) : core::decimate(std::move(*in), o);
   double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   bar.done();
   if (!r.is_ok()) {
@@ -283,10 +297,23 @@ int run_simplify(int argc, char** argv) {
     return 1;
   }
   core::NormalRefitStats rs;
-  double refit_secs = 0;
+  core::PositionFitStats fs;
+  double refit_secs = 0, fit_secs = 0;
+  std::optional<core::SurfaceReference> reference;  // the input indexed once for both fits
+  if (fit || refit) reference.emplace(in->mesh);
+  if (fit) {
+    auto t1 = std::chrono::steady_clock::now();
+    Status st = core::fit_positions(r->asset.mesh, *reference, *fit, &fs);
+    fit_secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    if (!st.is_ok()) {
+      std::fprintf(stderr, "veneer simplify: %s: %s\n", args.positional()[0].c_str(), st.message().c_str());
+      return 1;
+    }
+    secs += fit_secs;
+  }
   if (refit) {
     auto t1 = std::chrono::steady_clock::now();
-    Status st = core::refit_normals(r->asset.mesh, in->mesh, *refit, &rs);
+    Status st = core::refit_normals(r->asset.mesh, *reference, *refit, &rs);
     refit_secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
     if (!st.is_ok()) {
       std::fprintf(stderr, "veneer simplify: %s: %s\n", args.positional()[0].c_str(), st.message().c_str());
@@ -310,6 +337,8 @@ int run_simplify(int argc, char** argv) {
                         {"seconds", secs}, {"seam_edges_in", r->seam_edges_in}, {"seam_edges_out", r->seam_edges_out},
                         {"max_error", r->max_error}, {"mean_error", r->mean_error}, {"collapses", r->collapse_count},
                         {"parts_dropped", r->parts_dropped}, {"faces_dropped", r->faces_dropped},
+                        {"positions_fit", bool(fit)}, {"fit_seconds", fit_secs}, {"fit_moves", fs.moves},
+                        {"fit_moves_undone", fs.moves_undone},
                         {"normals_refit", bool(refit)}, {"refit_seconds", refit_secs},
                         {"wedges_added", rs.wedges_added}, {"wedges_out", r->asset.mesh.wedge_count()}};
     const auto& h = r->drop_hint;
@@ -329,6 +358,9 @@ int run_simplify(int argc, char** argv) {
                 h.below, h.parts == 1 ? "it" : "them");
   std::printf("  seconds      %.3f (%.0f triangles/s)\n", secs, secs > 0 ? double(r->faces_in) / secs : 0.0);
   std::printf("  seam edges   %zu -> %zu\n", r->seam_edges_in, r->seam_edges_out);
+  if (fit)
+    std::printf("  positions    fitted to the input's surface in %.3f s; %zu vertex moves, %zu taken back\n", fit_secs,
+                fs.moves, fs.moves_undone);
   if (refit)
     std::printf("  normals      taken from the input in %.3f s; %zu corners sampled, %zu wedges added at creases\n",
                 refit_secs, rs.corners_sampled, rs.wedges_added);

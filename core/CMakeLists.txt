@@ -13,7 +13,7 @@ add_library(veneer_core STATIC
   io/image_preview.cpp
   decimate.cpp
   texture_contrast.cpp
-  normal_refit.cpp
+  surface_refit.cpp
   progressive.cpp
   refine.cpp
   render/raster.cpp

@@ -108,8 +108,9 @@
 // folded tubes into fins, and it cost 30-70% more RMS on GlamVelvetSofa, sofa_03 and
 // WickerChair.)
 // Each collapse records its stage (Collapse::stage) and the result reports the highest.
-// The result's normals are the interpolated ones; core::refit_normals (core/normal_refit.h), which
-// `veneer simplify` runs after this in default mode, takes them again from the input's surface.
+// The result's positions and normals are the decimator's; core::fit_positions and
+// core::refit_normals (core/surface_refit.h), which `veneer simplify` runs after this in default
+// mode, fit them to the input's surface again.
 // Collapsing onto a non-manifold vertex, which does not move, is allowed from stage 3 (interior)
 // or along a seam.
 #pragma once

@@ -1,5 +1,5 @@
 // Double-precision vector helpers and the closest point of a triangle, shared by core's mesh
-// algorithms (decimate.cpp, normal_refit.cpp). Internal to core: no other layer includes it.
+// algorithms (decimate.cpp, surface_refit.cpp). Internal to core: no other layer includes it.
 #pragma once
 
 #include <cmath>

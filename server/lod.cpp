@@ -5,7 +5,7 @@
 #include <map>
 
 #include "core/io/export.h"
-#include "core/normal_refit.h"
+#include "core/surface_refit.h"
 #include "core/refine.h"
 #include "proto/proto.h"
 

@@ -26,7 +26,7 @@ add_executable(core_tests
   core/zip_test.cpp
   core/preview_test.cpp
   core/texture_contrast_test.cpp
-  core/normal_refit_test.cpp
+  core/surface_refit_test.cpp
 )
 target_link_libraries(core_tests PRIVATE veneer_test_support veneer_warnings
   TinyGLTF::TinyGLTF draco::draco PkgConfig::STB PkgConfig::PNG PkgConfig::TURBOJPEG GTest::gtest_main ${CMAKE_DL_LIBS})

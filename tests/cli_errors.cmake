@@ -33,7 +33,8 @@ foreach(bad "--faces;4;--drop-parts-below;-1" "--faces;4;--drop-parts-below;x" "
             "--ratio;0.5;--lambda;nan" "--ratio;0.5;--alpha;inf" "--ratio;0.5;--max-normal-angle;0"
             "--levels;nan" "--levels;50%,1e30" "--levels;2.5"
             "--faces;4;--crease;200" "--faces;4;--crease;-1" "--faces;4;--crease;nan" "--faces;4;--paper;--crease;5"
-            "--faces;4;--paper;--keep-normals" "--faces;4;--distance-weight;-1" "--faces;4;--distance-weight;inf")
+            "--faces;4;--paper;--keep-normals" "--faces;4;--paper;--keep-positions" "--faces;4;--distance-weight;-1"
+            "--faces;4;--distance-weight;inf")
   execute_process(COMMAND "${VENEER}" simplify "${OUT}/two-tetrahedra.obj" "${OUT}/out.glb" ${bad}
                   RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
   string(STRIP "${err}" err)
@@ -105,6 +106,19 @@ if(NOT refit_on OR refit_added LESS 1 OR kept_on OR NOT kept_added EQUAL 0 OR NO
   message(FATAL_ERROR "stool at 121 faces: expected the refit to add wedges to the same decimation and --keep-normals "
                       "to add none, got ${refit_on} +${refit_added} (${refit_wedges} wedges, ${refit_faces} faces) and "
                       "${kept_on} +${kept_added} (${kept_wedges} wedges, ${kept_faces} faces)")
+endif()
+
+# default mode also fits the positions to the input's surface first; --keep-positions keeps the
+# decimator's
+simplify_json(still "${stool}" "${OUT}/stool-still.glb" --faces 121 --keep-positions)
+string(JSON fit_on GET "${refit}" positions_fit)
+string(JSON fit_moves GET "${refit}" fit_moves)
+string(JSON still_on GET "${still}" positions_fit)
+string(JSON still_moves GET "${still}" fit_moves)
+string(JSON still_faces GET "${still}" faces_out)
+if(NOT fit_on OR fit_moves LESS 1 OR still_on OR NOT still_moves EQUAL 0 OR NOT still_faces EQUAL refit_faces)
+  message(FATAL_ERROR "stool at 121 faces: expected the fit to move vertices and --keep-positions to move none, got "
+                      "${fit_on} ${fit_moves} and ${still_on} ${still_moves}")
 endif()
 
 # the summary counts the collapses taken, with or without the collapse log: each removes two

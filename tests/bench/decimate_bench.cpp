@@ -72,7 +72,7 @@
 #include "core/asset.h"
 #include "core/decimate.h"
 #include "core/io/import.h"
-#include "core/normal_refit.h"
+#include "core/surface_refit.h"
 
 #ifndef VENEER_SOURCE_DIR
 #define VENEER_SOURCE_DIR "."
@@ -269,8 +269,9 @@ struct Measure {
   double build_seconds = 0;  // OpenMesh mesh build (best of the runs), not in `seconds`
   size_t peak_bytes = 0;     // largest over the runs
   size_t copy_peak_bytes = 0;  // Veneer: the peak of one call that copies its input instead
-  double refit_seconds = -1;    // Veneer: core::refit_normals on that call's result (what `veneer simplify` adds)
-  size_t refit_peak_bytes = 0;
+  double fit_seconds = -1;      // Veneer: core::fit_positions on that call's result (what `veneer simplify` adds)
+  double refit_seconds = -1;    // Veneer: then core::refit_normals (what `veneer simplify` adds)
+  size_t refit_peak_bytes = 0;  // the peak of the two, the reference's index included
   std::string note;          // Veneer: stage and stop reason
 };
 
@@ -308,13 +309,18 @@ Measure run_veneer(const core::Asset& asset, size_t target, int runs) {
     size_t start = memtrack::reset();
     auto res = core::decimate(asset, opt);
     r.copy_peak_bytes = memtrack::peak_since(start);
-    if (res.is_ok() && asset.mesh.has_normals()) {
+    if (res.is_ok()) {  // as veneer simplify: one index of the input, the positions, then the normals
       start = memtrack::reset();
       auto t0 = Clock::now();
-      Status st = core::refit_normals(res->asset.mesh, asset.mesh);
-      r.refit_seconds = seconds_since(t0);
+      const core::SurfaceReference reference(asset.mesh);
+      Status st = core::fit_positions(res->asset.mesh, reference);
+      r.fit_seconds = st.is_ok() ? seconds_since(t0) : -1;
+      if (st.is_ok() && asset.mesh.has_normals()) {
+        t0 = Clock::now();
+        st = core::refit_normals(res->asset.mesh, reference);
+        r.refit_seconds = st.is_ok() ? seconds_since(t0) : -1;
+      }
       r.refit_peak_bytes = memtrack::peak_since(start);
-      if (!st.is_ok()) r.refit_seconds = -1;
     }
   }
   r.ok = true;
@@ -472,8 +478,9 @@ std::string line_part(const char* tool, const Measure& m, const Case& c) {
   std::string s = fmt(" | %s %zu in %s s (%s tri/s, %s B/vert", tool, m.faces_out, secs(m.seconds).c_str(),
                       rate(double(c.faces_in), m.seconds).c_str(), per_vertex(m.peak_bytes, c.positions).c_str());
   if (m.copy_peak_bytes) s += fmt(", %s B/vert copying the input", per_vertex(m.copy_peak_bytes, c.positions).c_str());
-  if (m.refit_seconds >= 0)
-    s += fmt(", normals refit %s s, %s B/vert", secs(m.refit_seconds).c_str(), per_vertex(m.refit_peak_bytes, c.positions).c_str());
+  if (m.fit_seconds >= 0)
+    s += fmt(", positions fit %s s, normals refit %s s, %s B/vert", secs(m.fit_seconds).c_str(),
+             m.refit_seconds >= 0 ? secs(m.refit_seconds).c_str() : "-", per_vertex(m.refit_peak_bytes, c.positions).c_str());
   if (m.build_seconds > 0) s += fmt(", +%s s build", secs(m.build_seconds).c_str());
   if (!m.note.empty()) s += ", " + m.note;
   return s + ")";
@@ -709,12 +716,13 @@ int main(int argc, char** argv) {
      << "Per input and target = round(ratio x faces in):\n\n"
      << "- **Veneer**: `core::decimate(std::move(asset), {target})`, default mode (texture-preserving, relaxation "
         "stages), the whole call, without the collapse log (`keep_log`, which only the progressive builder asks for). "
-        "The input is moved in, as `veneer simplify --keep-normals` hands it over: the call decimates the input's own "
-        "mesh. *B/vert (copy)* is one more call through `decimate(const Asset&, ...)`, which copies the mesh first "
-        "(memory only). *refit s* and *refit B/vert*: `core::refit_normals` on that call's result against the input "
-        "(what `veneer simplify` adds by default: the normals taken again from the input's surface), its time (one "
-        "run, both cores) and peak heap. Image bytes are dropped from the input first (the result carries the input's "
-        "images).\n"
+        "The input is moved in, as `veneer simplify --keep-positions --keep-normals` hands it over: the call "
+        "decimates the input's own mesh. *B/vert (copy)* is one more call through `decimate(const Asset&, ...)`, "
+        "which copies the mesh first (memory only). *fit s*, *refit s* and *fit+refit B/vert*: what `veneer simplify` "
+        "adds by default on that call's result: one `core::SurfaceReference` of the input, `core::fit_positions` "
+        "(the positions fitted to the input's surface; its time includes building the reference's index) and "
+        "`core::refit_normals` (the normals taken again from it), their times (one run, both cores) and the peak heap "
+        "of the two. Image bytes are dropped from the input first (the result carries the input's images).\n"
      << "- **meshopt**: `meshopt_simplify` (0.18) on the wedge vertex buffer (a position per wedge) with the wedge "
         "index buffer (meshopt's welded index buffer: seams are coincident vertices), target_error 1.0, options 0. "
         "Positions only, no attribute error.\n"
@@ -730,15 +738,16 @@ int main(int argc, char** argv) {
         "the paper's bed (341,804 -> 72,253). Flat subdivision: most new vertices are coplanar with their ring.\n"
      << "- **v/m** = Veneer s / meshopt s; **o/v** = OpenMesh s / Veneer s.\n\n"
      << "| input | faces in | positions | ratio | target | Veneer out | Veneer s | Veneer tri/s | Veneer B/vert | Veneer B/vert (copy) "
-        "| refit s | refit B/vert "
+        "| fit s | refit s | fit+refit B/vert "
         "| meshopt out | meshopt s | meshopt tri/s | meshopt B/vert | OpenMesh out | OpenMesh s | OpenMesh tri/s "
         "| OpenMesh B/vert | OpenMesh build s | v/m | o/v | Veneer stop |\n"
-     << "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n";
+     << "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n";
   for (const Case& c : cases) {
     md << "| " << c.input << " | " << c.faces_in << " | " << c.positions << " | " << fmt("%g", c.ratio) << " | "
        << c.target << " | " << md_cell(c.veneer, c, true) << " | "
-       << (c.veneer.refit_seconds >= 0 ? secs(c.veneer.refit_seconds) + " | " + per_vertex(c.veneer.refit_peak_bytes, c.positions)
-                                       : std::string("- | -"))
+       << (c.veneer.fit_seconds >= 0 ? secs(c.veneer.fit_seconds) : std::string("-")) << " | "
+       << (c.veneer.refit_seconds >= 0 ? secs(c.veneer.refit_seconds) : std::string("-")) << " | "
+       << (c.veneer.fit_seconds >= 0 ? per_vertex(c.veneer.refit_peak_bytes, c.positions) : std::string("-"))
        << " | " << md_cell(c.meshopt, c, false) << " | "
        << md_cell(c.openmesh, c, true) << " | " << ratio_text(c, false) << " | "
        << (c.veneer.ok ? c.veneer.note : c.veneer.error) << " |\n";

@@ -1,4 +1,5 @@
-// core::refit_normals: the decimated mesh's normals taken again from the original surface.
+// core::fit_positions and core::refit_normals: the decimated mesh's positions and normals fitted
+// again to the original surface.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -6,8 +7,9 @@
 #include <map>
 
 #include "core/decimate.h"
+#include "core/geometry_internal.h"
 #include "core/io/import.h"
-#include "core/normal_refit.h"
+#include "core/surface_refit.h"
 #include "core/render/eval.h"
 #include "tests/core/test_paths.h"
 #include "tests/support/mesh_factory.h"
@@ -230,7 +232,7 @@ TEST(NormalRefit, TheResultIsTheSameOnOneThreadAndOnSeveral) {
 
 TEST(NormalRefit, APreparedReferenceGivesWhatTheMeshGivesForEveryLevel) {
   const core::Asset board = make_rounded_board(16);
-  const core::NormalReference prepared(board.mesh);
+  const core::SurfaceReference prepared(board.mesh);
   for (size_t faces : {60, 120, 400}) {
     core::Mesh a = decimated_board(board, faces), b = a;
     core::NormalRefitStats sa, sb;
@@ -242,7 +244,7 @@ TEST(NormalRefit, APreparedReferenceGivesWhatTheMeshGivesForEveryLevel) {
   }
   core::Mesh bad = board.mesh;
   bad.wedge_position[0] = uint32_t(bad.positions.size());
-  const core::NormalReference broken(bad);
+  const core::SurfaceReference broken(bad);
   core::Mesh m = board.mesh;
   const Status s = core::refit_normals(m, broken);
   EXPECT_EQ(s.code(), StatusCode::kInvalidInput) << s.to_string();
@@ -304,6 +306,211 @@ TEST(NormalRefit, OutOfRangeIndicesAndMissingNormalsAreHandled) {
   EXPECT_TRUE(core::refit_normals(bare, board.mesh, {}, &st).is_ok());
   EXPECT_FALSE(bare.has_normals());
   EXPECT_EQ(st.wedges_added, 0u);
+}
+
+// ---- fit_positions ----------------------------------------------------------------------------
+
+// RMS distance from points spread over `m`'s faces (a 6 x 6 barycentric grid each, weighted by
+// the face's area) to the closest point of `ref`'s surface: how far the decimated surface lies
+// from the original.
+double rms_distance_to(const core::Mesh& m, const core::Mesh& ref) {
+  using namespace core::geom;
+  auto at = [](const core::Mesh& x, uint32_t w) { return v3(x.positions[x.wedge_position[w]]); };
+  double sum = 0, area_sum = 0;
+  for (const core::Tri& t : m.triangles) {
+    const V3 a = at(m, t[0]), b = at(m, t[1]), c = at(m, t[2]);
+    const double area = 0.5 * length(cross(b - a, c - a));
+    for (int i = 0; i <= 5; ++i)
+      for (int j = 0; i + j <= 5; ++j) {
+        const V3 s = a * ((5 - i - j) / 5.0) + b * (i / 5.0) + c * (j / 5.0);
+        double best = 1e300;
+        for (const core::Tri& r : ref.triangles) {
+          const V3 ra = at(ref, r[0]), rb = at(ref, r[1]), rc = at(ref, r[2]);
+          double w[3];
+          if (!closest_weights(s, ra, rb, rc, w)) continue;
+          const V3 d = ra * w[0] + rb * w[1] + rc * w[2] - s;
+          best = std::min(best, dot(d, d));
+        }
+        sum += area * best;
+        area_sum += area;
+      }
+  }
+  return std::sqrt(sum / area_sum);
+}
+
+TEST(PositionFit, TheDecimatedStoolsSurfaceMovesOntoTheOriginal) {
+  // painted_wooden_stool at 20% (134 faces): the fit moves the decimator's vertices so that the
+  // faces lie closer to the original, and the original closer to them (its boards' outlines)
+  auto in = core::import_file(test::data_dir() + "/models/painted_wooden_stool/painted_wooden_stool_1k.gltf", {});
+  ASSERT_TRUE(in.is_ok()) << in.status().to_string();
+  core::DecimateOptions o;
+  o.target_faces = 134;
+  auto r = core::decimate(*in, o);
+  ASSERT_TRUE(r.is_ok()) << r.status().to_string();
+  core::Mesh m = r->asset.mesh;
+  const core::Mesh before = m;
+  const double out0 = rms_distance_to(m, in->mesh), in0 = rms_distance_to(in->mesh, m);
+  core::PositionFitStats st;
+  ASSERT_TRUE(core::fit_positions(m, in->mesh, {}, &st).is_ok());
+  const double out1 = rms_distance_to(m, in->mesh), in1 = rms_distance_to(in->mesh, m);
+  EXPECT_LT(out1, 0.9 * out0) << "decimated to original, RMS " << out0 << " -> " << out1;
+  EXPECT_LT(in1, 0.8 * in0) << "original to decimated, RMS " << in0 << " -> " << in1;
+  EXPECT_GT(st.moves, 0u);
+  EXPECT_GT(st.samples, 0u);
+  EXPECT_GT(st.residual_before, 0.0);
+  // only positions change
+  EXPECT_EQ(m.triangles, before.triangles);
+  EXPECT_EQ(m.wedge_position, before.wedge_position);
+  EXPECT_EQ(m.uv, before.uv);
+  EXPECT_EQ(m.normal, before.normal);
+  EXPECT_NE(m.positions, before.positions);
+}
+
+TEST(PositionFit, AMeshFittedToItselfStaysWhereItIs) {
+  for (int n : {16, 6}) {
+    const core::Asset board = make_rounded_board(n);
+    core::Mesh m = board.mesh;
+    ASSERT_TRUE(core::fit_positions(m, board.mesh).is_ok());
+    double worst = 0;
+    for (size_t p = 0; p < m.positions.size(); ++p)
+      for (int k = 0; k < 3; ++k) worst = std::max(worst, double(std::fabs(m.positions[p][k] - board.mesh.positions[p][k])));
+    EXPECT_LT(worst, 1e-5) << n;  // the board is about 2 units across
+  }
+}
+
+// A flat n x n grid of unit squares in z = 0, one material, one wedge per position.
+core::Mesh flat_grid(int n) {
+  core::Mesh m;
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) {
+      m.wedge_position.push_back(uint32_t(m.positions.size()));
+      m.positions.push_back({float(i), float(j), 0.f});
+    }
+  auto at = [&](int i, int j) { return uint32_t(j * (n + 1) + i); };
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      m.triangles.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+      m.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+    }
+  m.triangle_material.assign(m.triangles.size(), 0);
+  m.triangle_part.assign(m.triangles.size(), 0);
+  return m;
+}
+
+TEST(PositionFit, NoMoveTurnsAFaceByMoreThanSixtyDegreesOrFlattensIt) {
+  // a 24 x 24 grid whose six faces around its middle vertex are of a second material; in the
+  // reference those six faces float 2.5 units above the grid, so the whole least-squares move
+  // (step 1) lifts the middle vertex far enough to tip its faces up steeply: those moves are
+  // taken back
+  const int n = 24;
+  core::Mesh m0 = flat_grid(n);
+  const uint32_t mid = uint32_t((n / 2) * (n + 1) + n / 2);
+  std::vector<size_t> around;
+  for (size_t t = 0; t < m0.triangle_count(); ++t)
+    for (uint32_t w : m0.triangles[t])
+      if (w == mid) around.push_back(t);
+  ASSERT_EQ(around.size(), 6u);
+  for (size_t t : around) m0.triangle_material[t] = 1;
+  core::Mesh ref = m0;
+  std::map<uint32_t, uint32_t> copy;
+  for (size_t t : around)
+    for (uint32_t& w : ref.triangles[t]) {
+      if (!copy.count(w)) {
+        copy[w] = uint32_t(ref.positions.size());
+        Vec3 p = ref.positions[w];
+        p[2] = 2.5f;
+        ref.positions.push_back(p);
+        ref.wedge_position.push_back(copy[w]);
+      }
+      w = copy[w];
+    }
+  core::Mesh m = m0;
+  core::PositionFitOptions fo;
+  fo.iterations = 1;
+  fo.step = 1;
+  core::PositionFitStats st;
+  ASSERT_TRUE(core::fit_positions(m, ref, fo, &st).is_ok());
+  EXPECT_GT(st.moves_undone, 0u);
+  double worst = 0;
+  for (size_t t = 0; t < m.triangle_count(); ++t) {
+    const Vec3 n0 = face_normal(m0, t), n1 = face_normal(m, t);
+    const double l0 = std::hypot(n0[0], n0[1], n0[2]), l1 = std::hypot(n1[0], n1[1], n1[2]);
+    EXPECT_GT(l1, 1e-6 * l0) << "face " << t << " flattened";
+    worst = std::max(worst, angle_deg(n0, n1));
+  }
+  EXPECT_LE(worst, 60.0 + 1e-3);
+  EXPECT_EQ(m.triangles, m0.triangles);
+}
+
+TEST(PositionFit, TheFittedStoolLooksCloserToTheOriginal) {
+  // painted_wooden_stool at 20% (134 faces): the seat's and legs' boards are thinner and their
+  // corners cut in the decimated mesh; fitted (then its normals refitted, as veneer simplify
+  // does) it is closer to the original in both the unlit and the lit RMS
+  auto in = core::import_file(test::data_dir() + "/models/painted_wooden_stool/painted_wooden_stool_1k.gltf", {});
+  ASSERT_TRUE(in.is_ok()) << in.status().to_string();
+  core::DecimateOptions o;
+  o.target_faces = 134;
+  auto r = core::decimate(*in, o);
+  ASSERT_TRUE(r.is_ok()) << r.status().to_string();
+  core::Asset plain = r->asset, fitted = r->asset;
+  const core::SurfaceReference ref(in->mesh);
+  ASSERT_TRUE(core::fit_positions(fitted.mesh, ref).is_ok());
+  ASSERT_TRUE(core::refit_normals(fitted.mesh, ref).is_ok());
+  ASSERT_TRUE(core::refit_normals(plain.mesh, ref).is_ok());
+  core::EvalOptions eo;
+  eo.width = 400, eo.height = 300;
+  auto a = core::evaluate(*in, plain, eo), b = core::evaluate(*in, fitted, eo);
+  ASSERT_TRUE(a.is_ok() && b.is_ok());
+  ASSERT_EQ(a->summary.size(), 2u);
+  EXPECT_LT(b->summary[0].mean_rms, 0.97 * a->summary[0].mean_rms) << "unlit " << a->summary[0].mean_rms << " -> " << b->summary[0].mean_rms;
+  EXPECT_LT(b->summary[1].mean_rms, 0.97 * a->summary[1].mean_rms) << "lit " << a->summary[1].mean_rms << " -> " << b->summary[1].mean_rms;
+}
+
+TEST(PositionFit, TheResultIsTheSameOnOneThreadAndOnSeveral) {
+  const core::Asset board = make_rounded_board(16);
+  const core::Mesh d = decimated_board(board, 400);
+  ASSERT_GT(d.triangle_count(), 300u);
+  core::Mesh one = d, three = d;
+  core::PositionFitOptions o;
+  o.threads = 1;
+  ASSERT_TRUE(core::fit_positions(one, board.mesh, o).is_ok());
+  o.threads = 3;
+  ASSERT_TRUE(core::fit_positions(three, board.mesh, o).is_ok());
+  EXPECT_NE(one.positions, d.positions);
+  EXPECT_EQ(one.positions, three.positions);
+}
+
+TEST(PositionFit, BadOptionsAndIndicesAreRefusedAndTheMeshIsLeftAsItWas) {
+  const core::Asset board = make_rounded_board(6);
+  const core::Mesh d = decimated_board(board, 60);
+  for (double step : {0.0, -0.5, 1.5, std::nan("")}) {
+    core::Mesh m = d;
+    core::PositionFitOptions o;
+    o.step = step;
+    const Status s = core::fit_positions(m, board.mesh, o);
+    EXPECT_EQ(s.code(), StatusCode::kInvalidInput) << step;
+    EXPECT_EQ(m.positions, d.positions) << step;
+  }
+  core::PositionFitOptions negative;
+  negative.iterations = -1;
+  core::Mesh m = d;
+  EXPECT_EQ(core::fit_positions(m, board.mesh, negative).code(), StatusCode::kInvalidInput);
+  core::Mesh bad = d;
+  bad.triangles[2][0] = uint32_t(bad.wedge_count() + 5);
+  Status s = core::fit_positions(bad, board.mesh);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidInput) << s.to_string();
+  EXPECT_NE(s.message().find("mesh: "), std::string::npos) << s.message();
+  core::Mesh bad_ref = board.mesh;
+  bad_ref.wedge_position[1] = uint32_t(bad_ref.positions.size());
+  m = d;
+  s = core::fit_positions(m, bad_ref);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidInput) << s.to_string();
+  EXPECT_NE(s.message().find("reference: "), std::string::npos) << s.message();
+  EXPECT_EQ(m.positions, d.positions);
+  core::PositionFitOptions none;  // zero iterations: a valid no-op
+  none.iterations = 0;
+  EXPECT_TRUE(core::fit_positions(m, board.mesh, none).is_ok());
+  EXPECT_EQ(m.positions, d.positions);
 }
 
 }  // namespace

@@ -1,4 +1,4 @@
-#include "core/normal_refit.h"
+#include "core/surface_refit.h"
 
 #include <algorithm>
 #include <cmath>
@@ -13,6 +13,11 @@ namespace veneer::core {
 namespace {
 
 using namespace geom;
+
+// fit_positions(): how strongly a vertex stays put, per unit of its samples' weight (so a flat
+// region's vertices move only across it), and the largest turn of a face's normal a move may make
+constexpr double kStay = 0.1;
+constexpr double kMaxTurnDeg = 60;
 
 // The reference's triangles in a bounding volume hierarchy (median splits, leaves of up to four
 // triangles) for closest-point queries.
@@ -50,14 +55,13 @@ class SurfaceIndex {
     }
   }
 
-  // The normal of the reference at its closest point to q among faces of `material` that face
-  // the side `side` faces (ties, as at a shared vertex, go to the face turned most like `side`).
-  // False when there is none within max_dist. *hint: where to look first (any value; set to
-  // where the answer was).
-  bool normal_at(V3 q, uint32_t material, V3 side, double tie, double max_dist, uint32_t* hint, V3* out) const {
+  // The reference's closest point to q among faces of `material` that face the side `side`
+  // faces (ties, as at a shared vertex, go to the face turned most like `side`): its slot and
+  // barycentric weights. False when there is none within max_dist. *hint: where to look first
+  // (any value; set to where the answer was).
+  bool closest(V3 q, uint32_t material, V3 side, double tie, double max_dist, uint32_t* hint, double bw[3]) const {
     double best = max_dist * max_dist + tie;
     uint32_t best_t = kNone;
-    double bw[3] = {0, 0, 0};
     auto consider = [&](uint32_t t) {
       const Slot& sl = slots_[t];
       if (sl.material != material) return;
@@ -101,10 +105,26 @@ class SurfaceIndex {
     }
     if (best_t == kNone) return false;
     *hint = best_t;
+    return true;
+  }
+  // The reference's normal (its wedge normals interpolated) at closest()'s answer.
+  bool normal_at(V3 q, uint32_t material, V3 side, double tie, double max_dist, uint32_t* hint, V3* out) const {
+    double bw[3];
+    if (!closest(q, material, side, tie, max_dist, hint, bw)) return false;
+    const uint32_t best_t = *hint;
     const Tri& tr = ref_.triangles[order_[best_t]];
     V3 n = v3(ref_.normal[tr[0]]) * bw[0] + v3(ref_.normal[tr[1]]) * bw[1] + v3(ref_.normal[tr[2]]) * bw[2];
     if (!normalize(n)) n = {slots_[best_t].n[0], slots_[best_t].n[1], slots_[best_t].n[2]};
     *out = n;
+    return true;
+  }
+  // The reference's point (position) at closest()'s answer.
+  bool point_at(V3 q, uint32_t material, V3 side, double tie, double max_dist, uint32_t* hint, V3* out) const {
+    double bw[3];
+    if (!closest(q, material, side, tie, max_dist, hint, bw)) return false;
+    const Slot& sl = slots_[*hint];
+    const V3 a{sl.p[0], sl.p[1], sl.p[2]}, b{sl.p[3], sl.p[4], sl.p[5]}, c{sl.p[6], sl.p[7], sl.p[8]};
+    *out = a * bw[0] + b * bw[1] + c * bw[2];
     return true;
   }
   double diagonal() const { return diag_; }
@@ -202,32 +222,32 @@ void parallel_slices(size_t n, unsigned threads, Fn fn) {
 
 }  // namespace
 
-struct NormalReference::Impl {
+struct SurfaceReference::Impl {
   explicit Impl(const Mesh& m) : reference(m), check(check_mesh(m)) {
-    if (check.is_ok() && usable()) index.emplace(m);
+    if (check.is_ok() && !m.triangles.empty()) index.emplace(m);
   }
-  bool usable() const { return reference.has_normals() && !reference.triangles.empty(); }
+  bool usable() const { return reference.has_normals() && index.has_value(); }
   const Mesh& reference;
   Status check;
   std::optional<SurfaceIndex> index;
 };
 
-NormalReference::NormalReference(const Mesh& reference) : impl_(std::make_unique<const Impl>(reference)) {}
-NormalReference::~NormalReference() = default;
+SurfaceReference::SurfaceReference(const Mesh& reference) : impl_(std::make_unique<const Impl>(reference)) {}
+SurfaceReference::~SurfaceReference() = default;
 
 Status refit_normals(Mesh& mesh, const Mesh& reference, const NormalRefitOptions& options, NormalRefitStats* stats) {
   if (!mesh.has_normals() || mesh.triangles.empty()) {  // nothing to refit: no index to build
     if (stats) *stats = NormalRefitStats{mesh.wedge_count()};
     return Status::ok();
   }
-  return refit_normals(mesh, NormalReference(reference), options, stats);
+  return refit_normals(mesh, SurfaceReference(reference), options, stats);
 }
 
-Status refit_normals(Mesh& mesh, const NormalReference& prepared, const NormalRefitOptions& options, NormalRefitStats* stats) {
+Status refit_normals(Mesh& mesh, const SurfaceReference& prepared, const NormalRefitOptions& options, NormalRefitStats* stats) {
   NormalRefitStats st;
   st.wedges_in = mesh.wedge_count();
   if (stats) *stats = st;
-  const NormalReference::Impl& ref = *prepared.impl_;
+  const SurfaceReference::Impl& ref = *prepared.impl_;
   if (!ref.check.is_ok()) return ref.check.with_context("reference");
   if (!mesh.has_normals() || mesh.triangles.empty() || !ref.usable()) return Status::ok();
   if (Status s = check_mesh(mesh); !s.is_ok()) return s.with_context("mesh");
@@ -411,6 +431,152 @@ Status refit_normals(Mesh& mesh, const NormalReference& prepared, const NormalRe
       ++st.wedges_added;
       ++g;
     }
+  }
+  if (stats) *stats = st;
+  return Status::ok();
+}
+
+Status invalid_fit_options() {
+  return Status(StatusCode::kInvalidInput, "position fit: step must be in (0, 1] and iterations at least 0");
+}
+
+Status fit_positions(Mesh& mesh, const Mesh& reference, const PositionFitOptions& options, PositionFitStats* stats) {
+  if (mesh.triangles.empty() || options.iterations == 0) {  // nothing to move: no index to build
+    if (stats) *stats = PositionFitStats{};
+    if (!(options.step > 0 && options.step <= 1) || options.iterations < 0) return invalid_fit_options();
+    return Status::ok();
+  }
+  return fit_positions(mesh, SurfaceReference(reference), options, stats);
+}
+
+Status fit_positions(Mesh& mesh, const SurfaceReference& prepared, const PositionFitOptions& options, PositionFitStats* stats) {
+  PositionFitStats st;
+  if (stats) *stats = st;
+  const SurfaceReference::Impl& ref = *prepared.impl_;
+  if (!ref.check.is_ok()) return ref.check.with_context("reference");
+  if (!(options.step > 0 && options.step <= 1) || options.iterations < 0) return invalid_fit_options();
+  if (mesh.triangles.empty() || !ref.index || options.iterations == 0) return Status::ok();
+  if (Status s = check_mesh(mesh); !s.is_ok()) return s.with_context("mesh");
+  const unsigned threads = options.threads ? options.threads : std::max(1u, std::min(8u, std::thread::hardware_concurrency()));
+  const SurfaceIndex& index = *ref.index;
+  const double max_dist = 0.1 * index.diagonal();
+  const size_t nt = mesh.triangles.size(), np = mesh.positions.size();
+  auto pos = [&](uint32_t w) { return v3(mesh.positions[mesh.wedge_position[w]]); };
+
+  // the sample points of a face, as barycentric weights: a quarter of the way from each corner to
+  // the centroid, the centroid, the middle of each edge
+  constexpr int kSamples = 7;
+  constexpr double q = 0.25 / 3;
+  static constexpr double kAt[kSamples][3] = {{1 - 2 * q, q, q}, {q, 1 - 2 * q, q}, {q, q, 1 - 2 * q},
+                                              {1 / 3.0, 1 / 3.0, 1 / 3.0}, {0.5, 0.5, 0}, {0, 0.5, 0.5}, {0.5, 0, 0.5}};
+  std::vector<uint32_t> order(nt);
+  std::vector<double> offset(nt * kSamples);  // the original's distance from each sample along its face's normal
+  std::vector<uint8_t> found(nt * kSamples);
+  std::vector<V3> face_n(nt);
+  std::vector<double> face_area(nt);
+  std::vector<Vec3> before;
+  for (int it = 0; it < options.iterations; ++it) {
+    for (size_t t = 0; t < nt; ++t) {
+      const Tri& tr = mesh.triangles[t];
+      V3 n = cross(pos(tr[1]) - pos(tr[0]), pos(tr[2]) - pos(tr[0]));
+      face_area[t] = 0.5 * length(n);
+      if (!normalize(n)) face_area[t] = 0;
+      face_n[t] = n;
+    }
+    {  // Morton order of the centroids, so each query starts next to the last answer
+      const Bounds box = bounding_box(mesh);
+      const double span = std::max(box.diagonal(), 1e-30);
+      std::vector<uint64_t> code(nt);
+      for (size_t t = 0; t < nt; ++t) {
+        V3 c{0, 0, 0};
+        for (uint32_t w : mesh.triangles[t]) c = c + pos(w);
+        code[t] = morton(c * (1.0 / 3.0), box, span);
+        order[t] = uint32_t(t);
+      }
+      std::sort(order.begin(), order.end(), [&](uint32_t x, uint32_t y) { return code[x] < code[y] || (code[x] == code[y] && x < y); });
+    }
+    parallel_slices(nt, threads, [&](unsigned, size_t begin, size_t end) {
+      uint32_t hint = 0;
+      for (size_t i = begin; i < end; ++i) {
+        const uint32_t t = order[i];
+        std::fill_n(&found[t * kSamples], kSamples, uint8_t(0));
+        if (!(face_area[t] > 0)) continue;
+        const Tri& tr = mesh.triangles[t];
+        const V3 x[3] = {pos(tr[0]), pos(tr[1]), pos(tr[2])};
+        const double tie = 0.0025 * face_area[t];
+        for (int k = 0; k < kSamples; ++k) {
+          const V3 s = x[0] * kAt[k][0] + x[1] * kAt[k][1] + x[2] * kAt[k][2];
+          V3 p;
+          if (!index.point_at(s, mesh.triangle_material[t], face_n[t], tie, max_dist, &hint, &p)) continue;
+          offset[t * kSamples + k] = dot(p - s, face_n[t]);
+          found[t * kSamples + k] = 1;
+        }
+      }
+    });
+    // per position, the move that best puts its faces' samples onto the original (each sample
+    // moves with its corners' weights, along its face's normal): a 3x3 least-squares system,
+    // with a small pull towards staying put so that a flat region's vertices only move across it
+    std::vector<double> sys(np * 10, 0.0);  // a00 a01 a02 a11 a12 a22 b0 b1 b2 weight
+    double residual = 0;
+    size_t samples = 0;
+    for (size_t t = 0; t < nt; ++t) {
+      if (!(face_area[t] > 0)) continue;
+      const V3 n = face_n[t];
+      for (int k = 0; k < kSamples; ++k) {
+        if (!found[t * kSamples + k]) continue;
+        const double r = offset[t * kSamples + k];
+        residual += face_area[t] * r * r;
+        ++samples;
+        for (int c = 0; c < 3; ++c) {
+          double* a = &sys[10 * mesh.wedge_position[mesh.triangles[t][c]]];
+          const double b = kAt[k][c], w = face_area[t] * b * b, rb = face_area[t] * b * r;
+          a[0] += w * n.x * n.x, a[1] += w * n.x * n.y, a[2] += w * n.x * n.z;
+          a[3] += w * n.y * n.y, a[4] += w * n.y * n.z, a[5] += w * n.z * n.z;
+          a[6] += rb * n.x, a[7] += rb * n.y, a[8] += rb * n.z;
+          a[9] += w;
+        }
+      }
+    }
+    if (it == 0) st.residual_before = residual;
+    st.samples += samples;
+    before.assign(mesh.positions.begin(), mesh.positions.end());
+    std::vector<uint8_t> moved(np, 0);
+    for (size_t p = 0; p < np; ++p) {
+      const double* a = &sys[10 * p];
+      if (!(a[9] > 0)) continue;
+      const double e = kStay * a[9];
+      const double m00 = a[0] + e, m01 = a[1], m02 = a[2], m11 = a[3] + e, m12 = a[4], m22 = a[5] + e;
+      const double c00 = m11 * m22 - m12 * m12, c01 = m02 * m12 - m01 * m22, c02 = m01 * m12 - m02 * m11;
+      const double det = m00 * c00 + m01 * c01 + m02 * c02;
+      if (!(std::fabs(det) > 0)) continue;
+      const double c11 = m00 * m22 - m02 * m02, c12 = m01 * m02 - m00 * m12, c22 = m00 * m11 - m01 * m01;
+      const double f = options.step / det;
+      const V3 d{f * (c00 * a[6] + c01 * a[7] + c02 * a[8]), f * (c01 * a[6] + c11 * a[7] + c12 * a[8]),
+                 f * (c02 * a[6] + c12 * a[7] + c22 * a[8])};
+      const Vec3 np3 = {float(before[p][0] + d.x), float(before[p][1] + d.y), float(before[p][2] + d.z)};
+      if (!std::isfinite(np3[0]) || !std::isfinite(np3[1]) || !std::isfinite(np3[2])) continue;
+      mesh.positions[p] = np3;
+      moved[p] = 1;
+    }
+    // a move that would turn a face by more than kMaxTurn or flatten it goes back, with the
+    // moves of that face's other corners, until no face is turned that far
+    const double cos_turn = std::cos(kMaxTurnDeg * M_PI / 180.0);
+    for (bool again = true; again;) {
+      again = false;
+      for (size_t t = 0; t < nt; ++t) {
+        const Tri& tr = mesh.triangles[t];
+        const uint32_t p0 = mesh.wedge_position[tr[0]], p1 = mesh.wedge_position[tr[1]], p2 = mesh.wedge_position[tr[2]];
+        if (!moved[p0] && !moved[p1] && !moved[p2]) continue;
+        const V3 no = cross(v3(before[p1]) - v3(before[p0]), v3(before[p2]) - v3(before[p0]));
+        const V3 nn = cross(pos(tr[1]) - pos(tr[0]), pos(tr[2]) - pos(tr[0]));
+        const double lo = length(no), ln = length(nn);
+        if (!(lo > 0) || (ln > 1e-6 * lo && dot(no, nn) >= cos_turn * lo * ln)) continue;
+        for (uint32_t p : {p0, p1, p2})
+          if (moved[p]) mesh.positions[p] = before[p], moved[p] = 0, ++st.moves_undone;
+        again = true;
+      }
+    }
+    for (size_t p = 0; p < np; ++p) st.moves += moved[p];
   }
   if (stats) *stats = st;
   return Status::ok();
