@@ -44,6 +44,9 @@ Result<LodRequest> parse_lod_request(const std::multimap<std::string, std::strin
     } else if (k == "normals") {
       if (v != "record" && v != "refit") return invalid_input("normals is record or refit");
       r.refit_normals = v == "refit";
+    } else if (k == "positions") {
+      if (v != "record" && v != "fit") return invalid_input("positions is record or fit");
+      r.fit_positions = v == "fit";
     } else if (k == "faces") {
       ++given;
       if (v.empty() || v.size() > 12 || v.find_first_not_of("0123456789") != std::string::npos)
@@ -63,7 +66,7 @@ Result<LodRequest> parse_lod_request(const std::multimap<std::string, std::strin
       r.by_level = true;
       r.level = v;
     } else {
-      return invalid_input("unknown parameter '" + k.substr(0, 40) + "' (faces, level, ratio, draco, textures, normals)");
+      return invalid_input("unknown parameter '" + k.substr(0, 40) + "' (faces, level, ratio, draco, textures, normals, positions)");
     }
   }
   if (given != 1) return invalid_input("give exactly one of faces=N, level=NAME, ratio=R");
@@ -82,7 +85,7 @@ std::string lod_cache_name(const LodRequest& r, const nlohmann::json& info) {
     key = "f" + std::to_string(r.faces);
   }
   return "lod-" + key + (r.draco ? "-draco" : "") + (r.preview_textures ? "-preview" : "") + (r.refit_normals ? "-refit" : "") +
-         ".glb";
+         (r.fit_positions ? "-fit" : "") + ".glb";
 }
 
 Result<std::vector<uint8_t>> materialize_lod(const Store& store, const std::string& id, const LodRequest& r) {
@@ -105,8 +108,8 @@ Result<std::vector<uint8_t>> materialize_lod(const Store& store, const std::stri
   if (!batches.is_array()) return corrupt("info.json has no batch list");
   for (const auto& b : batches) {
     const size_t have = state->pm.splits.size();
-    // a refit reads the normals off the full mesh: every batch
-    if (!r.refit_normals && (r.by_level ? have >= want_splits : state->pm.faces_at(have) > r.faces)) break;
+    // a fit reads the positions or normals off the full mesh: every batch
+    if (!r.refit_normals && !r.fit_positions && (r.by_level ? have >= want_splits : state->pm.faces_at(have) > r.faces)) break;
     std::string file = b.value("file", "");
     if (!valid_relative_path(file)) return corrupt("bad batch name in info.json");
     auto bytes = store.read_file(id, file);
@@ -137,10 +140,13 @@ Result<std::vector<uint8_t>> materialize_lod(const Store& store, const std::stri
     im.bytes = std::move(*bytes);
   }
   asset->mesh = core::to_mesh(rm, pm);
-  if (r.refit_normals && k < pm.splits.size()) {
+  if ((r.refit_normals || r.fit_positions) && k < pm.splits.size()) {
     core::RenderMesh full = core::render_base(pm);
     VENEER_RETURN_IF_ERROR(core::refine(full, pm, pm.splits.size()));
-    VENEER_RETURN_IF_ERROR(core::refit_normals(asset->mesh, core::to_mesh(full, pm)));
+    const core::Mesh full_mesh = core::to_mesh(full, pm);
+    const core::SurfaceReference reference(full_mesh);
+    if (r.fit_positions) VENEER_RETURN_IF_ERROR(core::fit_positions(asset->mesh, reference));
+    if (r.refit_normals) VENEER_RETURN_IF_ERROR(core::refit_normals(asset->mesh, reference));
   }
   core::ExportOptions eo;
   eo.draco = r.draco;

@@ -11,6 +11,7 @@
 //   GET    /v1/models/{id}/stream?from=&to=|faces=   batches [from, to) in one chunked response
 //   GET    /v1/models/{id}/textures/{name}    an image file as uploaded, or its preview (N.preview.jpg)
 //   GET    /v1/models/{id}/lod.glb?faces=N|level=NAME|ratio=R[&draco=1][&textures=preview][&normals=refit]
+//                                  [&positions=fit]
 //   GET    /v1/models/{id}/info               the server's index (levels with split counts, batches)
 //   GET    /healthz, /metrics, /v1/openapi.json
 //   GET    /, /web/<path>                     the static web viewer (ServiceOptions::web_dir)
@@ -700,7 +701,8 @@ nlohmann::json openapi() {
                                   q("ratio", "number", "faces = ratio * full faces"),
                                   q("draco", "boolean", "KHR_draco_mesh_compression"),
                                   q("textures", "string", "full (default) or preview: the manifest's small previews in place of the images"),
-                                  q("normals", "string", "record (default: the streamed record's, what a client renders) or refit: taken again from the full mesh, hard edges where decimation made a rounded edge sharp")})},
+                                  q("normals", "string", "record (default: the streamed record's, what a client renders) or refit: taken again from the full mesh, hard edges where decimation made a rounded edge sharp"),
+                                  q("positions", "string", "record (default: the streamed record's, what a client renders) or fit: fitted to the full mesh's surface first, as veneer simplify does")})},
       {"get",
        {{"summary", "A standard GLB of one level"},
         {"responses", {{"200", {{"description", "GLB"}, {"content", {{"model/gltf-binary", json::object()}}}}}, {"400", error}, {"404", error}}}}}};

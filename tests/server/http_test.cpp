@@ -299,6 +299,24 @@ void check_model(httplib::Client& c, const std::string& id, const core::Asset& o
   ASSERT_TRUE(full_refit && full_refit->status == 200);
   EXPECT_EQ(full_refit->body, fullglb->body);
   EXPECT_EQ(status_of(c.Get(("/v1/models/" + id + "/lod.glb?level=full&normals=smooth").c_str())), 400);
+  // positions=fit: the same triangles and UVs as the level, the positions fitted to the full
+  // mesh's surface (they move); at the full level there is nothing to fit
+  auto fitted = c.Get(("/v1/models/" + id + "/lod.glb?faces=" + std::to_string(mid) + "&positions=fit").c_str());
+  ASSERT_TRUE(fitted && fitted->status == 200) << body_of(fitted);
+  save_served(id + "-mid-fit", fitted->body);
+  auto fim = core::import_memory(bytes_of(fitted->body), core::FileFormat::kGlb, {});
+  ASSERT_TRUE(fim.is_ok());
+  ASSERT_EQ(fim->mesh.triangle_count(), pim->mesh.triangle_count());
+  EXPECT_EQ(fim->mesh.uv, pim->mesh.uv);
+  // (a flat grid lies on its full mesh already: nothing moves)
+  const core::Bounds fb = core::bounding_box(original.mesh);
+  if (fb.max[2] - fb.min[2] > 1e-3 * fb.diagonal()) {
+    EXPECT_NE(fim->mesh.positions, pim->mesh.positions);
+  }
+  auto full_fit = c.Get(("/v1/models/" + id + "/lod.glb?level=full&positions=fit&normals=refit").c_str());
+  ASSERT_TRUE(full_fit && full_fit->status == 200);
+  EXPECT_EQ(full_fit->body, fullglb->body);
+  EXPECT_EQ(status_of(c.Get(("/v1/models/" + id + "/lod.glb?level=full&positions=smooth").c_str())), 400);
   // a ratio is a plain decimal number in [0, 1]
   for (const char* bad : {"0x1p-1", "%200.5", "inf", "nan", "1.5", "-0.1", "0.5abc"})
     EXPECT_EQ(status_of(c.Get(("/v1/models/" + id + "/lod.glb?ratio=" + bad).c_str())), 400) << bad;
