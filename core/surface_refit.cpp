@@ -209,6 +209,24 @@ uint64_t morton(V3 p, const Bounds& b, double span) {
   return spread(q(p.x, b.min[0])) | spread(q(p.y, b.min[1])) << 1 | spread(q(p.z, b.min[2])) << 2;
 }
 
+// The triangles in Morton order of their centroids (ties by index), so that each closest-point
+// query starts next to the last one's answer.
+std::vector<uint32_t> morton_order(const Mesh& mesh) {
+  const size_t nt = mesh.triangles.size();
+  std::vector<uint32_t> order(nt);
+  const Bounds box = bounding_box(mesh);
+  const double span = std::max(box.diagonal(), 1e-30);
+  std::vector<uint64_t> code(nt);
+  for (size_t t = 0; t < nt; ++t) {
+    V3 c{0, 0, 0};
+    for (uint32_t w : mesh.triangles[t]) c = c + v3(mesh.positions[mesh.wedge_position[w]]);
+    code[t] = morton(c * (1.0 / 3.0), box, span);
+    order[t] = uint32_t(t);
+  }
+  std::sort(order.begin(), order.end(), [&](uint32_t x, uint32_t y) { return code[x] < code[y] || (code[x] == code[y] && x < y); });
+  return order;
+}
+
 // Runs fn(slice, begin, end) over [0, n) in at most `threads` contiguous slices (fewer for a
 // small n), slice 0 on this thread.
 template <class Fn>
@@ -274,19 +292,7 @@ Status refit_normals(Mesh& mesh, const SurfaceReference& prepared, const NormalR
   // every corner's sample of the original normal, a quarter of the way to its face's centroid;
   // the triangles in Morton order of their centroids, so each query starts next to the last
   // answer
-  std::vector<uint32_t> order(nt);
-  {
-    const Bounds box = bounding_box(mesh);
-    const double span = std::max(box.diagonal(), 1e-30);
-    std::vector<uint64_t> code(nt);
-    for (size_t t = 0; t < nt; ++t) {
-      V3 c{0, 0, 0};
-      for (uint32_t w : mesh.triangles[t]) c = c + pos(w);
-      code[t] = morton(c * (1.0 / 3.0), box, span);
-      order[t] = uint32_t(t);
-    }
-    std::sort(order.begin(), order.end(), [&](uint32_t x, uint32_t y) { return code[x] < code[y] || (code[x] == code[y] && x < y); });
-  }
+  const std::vector<uint32_t> order = morton_order(mesh);
   std::vector<V3> sample(nt * 3);
   std::vector<uint8_t> sampled(nt * 3, 0);
   std::vector<uint32_t> answer(nt * 3, 0);  // where each corner's sample was found: the vertex's query starts there
@@ -469,7 +475,7 @@ Status fit_positions(Mesh& mesh, const SurfaceReference& prepared, const Positio
   constexpr double q = 0.25 / 3;
   static constexpr double kAt[kSamples][3] = {{1 - 2 * q, q, q}, {q, 1 - 2 * q, q}, {q, q, 1 - 2 * q},
                                               {1 / 3.0, 1 / 3.0, 1 / 3.0}, {0.5, 0.5, 0}, {0, 0.5, 0.5}, {0.5, 0, 0.5}};
-  std::vector<uint32_t> order(nt);
+  std::vector<uint32_t> order;
   std::vector<double> offset(nt * kSamples);  // the original's distance from each sample along its face's normal
   std::vector<uint8_t> found(nt * kSamples);
   std::vector<V3> face_n(nt);
@@ -483,18 +489,7 @@ Status fit_positions(Mesh& mesh, const SurfaceReference& prepared, const Positio
       if (!normalize(n)) face_area[t] = 0;
       face_n[t] = n;
     }
-    {  // Morton order of the centroids, so each query starts next to the last answer
-      const Bounds box = bounding_box(mesh);
-      const double span = std::max(box.diagonal(), 1e-30);
-      std::vector<uint64_t> code(nt);
-      for (size_t t = 0; t < nt; ++t) {
-        V3 c{0, 0, 0};
-        for (uint32_t w : mesh.triangles[t]) c = c + pos(w);
-        code[t] = morton(c * (1.0 / 3.0), box, span);
-        order[t] = uint32_t(t);
-      }
-      std::sort(order.begin(), order.end(), [&](uint32_t x, uint32_t y) { return code[x] < code[y] || (code[x] == code[y] && x < y); });
-    }
+    order = morton_order(mesh);  // the positions moved: so did the centroids
     parallel_slices(nt, threads, [&](unsigned, size_t begin, size_t end) {
       uint32_t hint = 0;
       for (size_t i = begin; i < end; ++i) {

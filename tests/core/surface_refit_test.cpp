@@ -338,21 +338,30 @@ double rms_distance_to(const core::Mesh& m, const core::Mesh& ref) {
   return std::sqrt(sum / area_sum);
 }
 
+// painted_wooden_stool and its default-mode decimation to `faces` (both empty on a failure)
+std::pair<core::Asset, core::Asset> stool_at(size_t faces) {
+  auto in = core::import_file(test::data_dir() + "/models/painted_wooden_stool/painted_wooden_stool_1k.gltf", {});
+  EXPECT_TRUE(in.is_ok()) << in.status().to_string();
+  if (!in.is_ok()) return {};
+  core::DecimateOptions o;
+  o.target_faces = faces;
+  auto r = core::decimate(*in, o);
+  EXPECT_TRUE(r.is_ok()) << r.status().to_string();
+  if (!r.is_ok()) return {};
+  return {std::move(*in), std::move(r->asset)};
+}
+
 TEST(PositionFit, TheDecimatedStoolsSurfaceMovesOntoTheOriginal) {
   // painted_wooden_stool at 20% (134 faces): the fit moves the decimator's vertices so that the
   // faces lie closer to the original, and the original closer to them (its boards' outlines)
-  auto in = core::import_file(test::data_dir() + "/models/painted_wooden_stool/painted_wooden_stool_1k.gltf", {});
-  ASSERT_TRUE(in.is_ok()) << in.status().to_string();
-  core::DecimateOptions o;
-  o.target_faces = 134;
-  auto r = core::decimate(*in, o);
-  ASSERT_TRUE(r.is_ok()) << r.status().to_string();
-  core::Mesh m = r->asset.mesh;
+  const auto [in, decimated] = stool_at(134);
+  ASSERT_TRUE(in.mesh.triangle_count() > 0 && decimated.mesh.triangle_count() > 0);
+  core::Mesh m = decimated.mesh;
   const core::Mesh before = m;
-  const double out0 = rms_distance_to(m, in->mesh), in0 = rms_distance_to(in->mesh, m);
+  const double out0 = rms_distance_to(m, in.mesh), in0 = rms_distance_to(in.mesh, m);
   core::PositionFitStats st;
-  ASSERT_TRUE(core::fit_positions(m, in->mesh, {}, &st).is_ok());
-  const double out1 = rms_distance_to(m, in->mesh), in1 = rms_distance_to(in->mesh, m);
+  ASSERT_TRUE(core::fit_positions(m, in.mesh, {}, &st).is_ok());
+  const double out1 = rms_distance_to(m, in.mesh), in1 = rms_distance_to(in.mesh, m);
   EXPECT_LT(out1, 0.9 * out0) << "decimated to original, RMS " << out0 << " -> " << out1;
   EXPECT_LT(in1, 0.8 * in0) << "original to decimated, RMS " << in0 << " -> " << in1;
   EXPECT_GT(st.moves, 0u);
@@ -446,20 +455,16 @@ TEST(PositionFit, TheFittedStoolLooksCloserToTheOriginal) {
   // painted_wooden_stool at 20% (134 faces): the seat's and legs' boards are thinner and their
   // corners cut in the decimated mesh; fitted (then its normals refitted, as veneer simplify
   // does) it is closer to the original in both the unlit and the lit RMS
-  auto in = core::import_file(test::data_dir() + "/models/painted_wooden_stool/painted_wooden_stool_1k.gltf", {});
-  ASSERT_TRUE(in.is_ok()) << in.status().to_string();
-  core::DecimateOptions o;
-  o.target_faces = 134;
-  auto r = core::decimate(*in, o);
-  ASSERT_TRUE(r.is_ok()) << r.status().to_string();
-  core::Asset plain = r->asset, fitted = r->asset;
-  const core::SurfaceReference ref(in->mesh);
+  const auto [in, decimated] = stool_at(134);
+  ASSERT_TRUE(in.mesh.triangle_count() > 0 && decimated.mesh.triangle_count() > 0);
+  core::Asset plain = decimated, fitted = decimated;
+  const core::SurfaceReference ref(in.mesh);
   ASSERT_TRUE(core::fit_positions(fitted.mesh, ref).is_ok());
   ASSERT_TRUE(core::refit_normals(fitted.mesh, ref).is_ok());
   ASSERT_TRUE(core::refit_normals(plain.mesh, ref).is_ok());
   core::EvalOptions eo;
   eo.width = 400, eo.height = 300;
-  auto a = core::evaluate(*in, plain, eo), b = core::evaluate(*in, fitted, eo);
+  auto a = core::evaluate(in, plain, eo), b = core::evaluate(in, fitted, eo);
   ASSERT_TRUE(a.is_ok() && b.is_ok());
   ASSERT_EQ(a->summary.size(), 2u);
   EXPECT_LT(b->summary[0].mean_rms, 0.97 * a->summary[0].mean_rms) << "unlit " << a->summary[0].mean_rms << " -> " << b->summary[0].mean_rms;
