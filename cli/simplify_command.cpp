@@ -299,12 +299,13 @@ int run_simplify(int argc, char** argv) {
   core::NormalRefitStats rs;
   core::PositionFitStats fs;
   double refit_secs = 0, fit_secs = 0;
-  std::optional<core::SurfaceReference> reference;  // the input indexed once for both fits
+  // the input indexed once for both fits (its time counts as the first fit's)
+  std::optional<core::SurfaceReference> reference;
+  auto t_index = std::chrono::steady_clock::now();
   if (fit || refit) reference.emplace(in->mesh);
   if (fit) {
-    auto t1 = std::chrono::steady_clock::now();
     Status st = core::fit_positions(r->asset.mesh, *reference, *fit, &fs);
-    fit_secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    fit_secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_index).count();
     if (!st.is_ok()) {
       std::fprintf(stderr, "veneer simplify: %s: %s\n", args.positional()[0].c_str(), st.message().c_str());
       return 1;
@@ -312,7 +313,7 @@ int run_simplify(int argc, char** argv) {
     secs += fit_secs;
   }
   if (refit) {
-    auto t1 = std::chrono::steady_clock::now();
+    const auto t1 = fit ? std::chrono::steady_clock::now() : t_index;
     Status st = core::refit_normals(r->asset.mesh, *reference, *refit, &rs);
     refit_secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
     if (!st.is_ok()) {
