@@ -470,11 +470,12 @@ Status fit_positions(Mesh& mesh, const SurfaceReference& prepared, const Positio
   auto pos = [&](uint32_t w) { return v3(mesh.positions[mesh.wedge_position[w]]); };
 
   // the sample points of a face, as barycentric weights: a quarter of the way from each corner to
-  // the centroid, the centroid, the middle of each edge
-  constexpr int kSamples = 7;
+  // the centroid, and the centroid (the middles of the edges as well gave the same quality table
+  // for 7/4 of the queries)
+  constexpr int kSamples = 4;
   constexpr double q = 0.25 / 3;
   static constexpr double kAt[kSamples][3] = {{1 - 2 * q, q, q}, {q, 1 - 2 * q, q}, {q, q, 1 - 2 * q},
-                                              {1 / 3.0, 1 / 3.0, 1 / 3.0}, {0.5, 0.5, 0}, {0, 0.5, 0.5}, {0.5, 0, 0.5}};
+                                              {1 / 3.0, 1 / 3.0, 1 / 3.0}};
   std::vector<uint32_t> order;
   std::vector<double> offset(nt * kSamples);  // the original's distance from each sample along its face's normal
   std::vector<uint8_t> found(nt * kSamples);

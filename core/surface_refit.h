@@ -5,8 +5,8 @@
 // fit_positions(). The decimator places each vertex where its accumulated quadrics say, one
 // collapse at a time; the faces between the vertices then cut chords through the original's
 // curves and bevels, and a board's corner sits a little inside the board. The fit samples every
-// face at seven points (a quarter of the way from each corner to the centroid, the centroid, the
-// middle of each edge), finds the original's closest point to each (among faces of the same
+// face at four points (a quarter of the way from each corner to the centroid, and the centroid),
+// finds the original's closest point to each (among faces of the same
 // material facing the same side, as below) and moves every vertex by `step` times the move that
 // best puts its faces' samples onto the original along each face's normal (a 3x3 least-squares
 // system per vertex, with a small pull towards staying put); `iterations` times. A move that
