@@ -554,7 +554,7 @@ Status fit_positions(Mesh& mesh, const SurfaceReference& prepared, const Positio
       mesh.positions[p] = np3;
       moved[p] = 1;
     }
-    // a move that would turn a face by more than kMaxTurn or flatten it goes back, with the
+    // a move that would turn a face by more than kMaxTurnDeg or flatten it goes back, with the
     // moves of that face's other corners, until no face is turned that far
     const double cos_turn = std::cos(kMaxTurnDeg * M_PI / 180.0);
     for (bool again = true; again;) {

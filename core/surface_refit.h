@@ -6,16 +6,16 @@
 // collapse at a time; the faces between the vertices then cut chords through the original's
 // curves and bevels, and a board's corner sits a little inside the board. The fit samples every
 // face at four points (a quarter of the way from each corner to the centroid, and the centroid),
-// finds the original's closest point to each (among faces of the same
-// material facing the same side, as below) and moves every vertex by `step` times the move that
-// best puts its faces' samples onto the original along each face's normal (a 3x3 least-squares
-// system per vertex, with a small pull towards staying put); `iterations` times. A move that
-// would turn one of its faces by more than 60 degrees, or flatten it, is taken back. Only
-// positions change: UVs, normals, wedges and triangles stay, so texture coordinates keep their
+// finds the original's closest point to each (among faces of the same material facing the same
+// side, as below) and moves every vertex by `step` times the move that best puts its faces'
+// samples onto the original along each face's normal (a 3x3 least-squares system per vertex,
+// with a small pull towards staying put); `iterations` times. A move that would turn one of its
+// faces by more than 60 degrees, or flatten it, is taken back. Only positions change (in the
+// mesh's own units): UVs, normals, wedges and triangles stay, so texture coordinates keep their
 // corners. Run refit_normals() afterwards: the faces' normals changed.
 //
-// refit_normals(). A collapse interpolates the new vertex's normal from the faces around it, and every later
-// collapse interpolates from those: after many collapses the normals have drifted from what the
+// refit_normals(). A collapse interpolates the new vertex's normal from the faces around it, and
+// every later collapse interpolates from those: after many collapses the normals have drifted from what the
 // original showed, and where a rounded edge (a bevel) was collapsed into a sharp one, the corner
 // keeps the bevel's average normal and spreads it over the large faces beside it (a dark or
 // bright wedge across a board or a seat). refit_normals() asks the original instead:
@@ -31,7 +31,9 @@
 //     the wedge (with the vertex's normal if that agrees with the group's mean, else the mean),
 //     each further group is a new wedge, a hard edge, with the area-weighted mean of its corners.
 //
-// The queries go through a bounding volume hierarchy of the original, on up to `threads` cores;
+// Both functions look for the original only within a tenth of its bounding-box diagonal of each
+// sample (a sample with nothing there leaves its face as it is). The queries go through a
+// bounding volume hierarchy of the original, on up to `threads` cores;
 // ties between equally close faces go to the same one whatever the order, so the result does not
 // depend on the thread count (for both functions). The server runs refit_normals() alone for
 // lod.glb?normals=refit (a streamed level's positions are the client's).
@@ -77,9 +79,10 @@ struct PositionFitStats {
   size_t samples = 0;        // samples that found the original, over all iterations
   size_t moves = 0;          // vertex moves kept, over all iterations
   size_t moves_undone = 0;   // moves taken back because a face would turn or flatten
-  double residual_before = 0;  // sum of area x squared sample offset, before the first iteration
+  double residual_before = 0;  // sum of face area x sample offset^2 (units^4) before the first pass
 };
 
+// `reference` is the mesh `mesh` was decimated from (the same model space; it needs no normals).
 // Errors as refit_normals(), and kInvalidInput for a step outside (0, 1] or negative iterations;
 // `mesh` is then unchanged.
 Status fit_positions(Mesh& mesh, const Mesh& reference, const PositionFitOptions& options = {},
