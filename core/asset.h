@@ -107,7 +107,7 @@ struct Bounds {
 Bounds bounding_box(const Mesh& mesh);  // of the positions a triangle uses
 
 // kInvalidInput unless every per-triangle array (materials, parts) matches the triangle count,
-// every per-wedge array (positions, each UV set, normals, colours) the wedge count, and every
+// every per-wedge array (each UV set, normals, colours) the wedge count, and every
 // index is in range (a wedge's position, a triangle's wedges). For meshes handed to core's
 // algorithms by a caller, which then index them without further checks.
 Status check_mesh(const Mesh& mesh);
