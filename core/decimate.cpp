@@ -771,11 +771,14 @@ void Decimator::interpolate_attributes(const Candidate& c) {
   double best = kInf;
   uint32_t best_t = kNone;
   double bw[3] = {1, 0, 0};
+  // true when the point lies on face t: no face is closer, and the search keeps the first face
+  // at the least distance, so stopping changes nothing (a placement at u or v, as on a plane,
+  // lies on every face of its fan)
   auto consider = [&](uint32_t t) {
     const Corners& tp = tpos_[t];
     V3 a = v3(mesh_.positions[tp[0]]), b = v3(mesh_.positions[tp[1]]), cc = v3(mesh_.positions[tp[2]]);
     double w[3];
-    if (!closest_weights(c.pos, a, b, cc, w)) return;
+    if (!closest_weights(c.pos, a, b, cc, w)) return false;
     V3 q = a * w[0] + b * w[1] + cc * w[2];
     double dist = length(q - c.pos);
     if (dist < best) {
@@ -783,9 +786,14 @@ void Decimator::interpolate_attributes(const Candidate& c) {
       best_t = t;
       bw[0] = w[0], bw[1] = w[1], bw[2] = w[2];
     }
+    return dist == 0;
   };
-  for (uint32_t t : tris(u)) consider(t);
-  for (uint32_t t : tris(v)) consider(t);
+  [&] {
+    for (uint32_t t : tris(u))
+      if (consider(t)) return;
+    for (uint32_t t : tris(v))
+      if (consider(t)) return;
+  }();
   if (best_t == kNone) {
     write_from(wv, 1.0f);
     return;
@@ -849,6 +857,7 @@ double Decimator::attribute_cost(const Candidate& c) {
       best = dist;
       found = &f;
       bw_best[0] = bw[0], bw_best[1] = bw[1], bw_best[2] = bw[2];
+      if (dist == 0) break;  // on this face: no later one can be closer (the first is kept)
     }
     if (!found) return;
     const Face& f = *found;
