@@ -166,6 +166,8 @@ int run_simplify(int argc, char** argv) {
                  "                  (default 0.2; 0 ranks by geometry alone)\n"
                  "  --flat-textures default mode: every material's texture slides weigh the same, instead\n"
                  "                  of by the contrast of its base colour texture\n"
+                 "  --texture-shape-exponent X  default mode: a material's faces weigh in E_shape by its\n"
+                 "                  texture contrast weight to this power (default 2; 0 weighs by area alone)\n"
                  "  --normal-weight W   default mode: weight of the normal-turn term (default 0.003)\n"
                  "  --distance-weight W default mode: weight of the removed vertex's distance to the new\n"
                  "                  faces (default 3; 0 ranks by the quadrics' distance alone)\n"
@@ -189,7 +191,7 @@ int run_simplify(int argc, char** argv) {
     return args.has("help") ? 0 : 2;
   }
   for (const auto& u : args.unknown({"paper", "help", "json", "draco", "faces", "ratio", "lambda", "alpha", "epsilon",
-                                     "weight", "max-normal-angle", "texture-weight", "normal-weight", "distance-weight", "late-reshape", "flat-textures", "texture", "levels", "eval",
+                                     "weight", "max-normal-angle", "texture-weight", "normal-weight", "distance-weight", "texture-shape-exponent", "late-reshape", "flat-textures", "texture", "levels", "eval",
                                      "drop-parts-below", "keep-normals", "keep-positions", "crease"})) {
     std::fprintf(stderr, "veneer simplify: unknown option --%s\n", u.c_str());
     return 2;
@@ -202,10 +204,11 @@ int run_simplify(int argc, char** argv) {
        texture_weight = args.number("texture-weight", o.texture_weight),
        normal_weight = args.number("normal-weight", o.normal_weight),
        distance_weight = args.number("distance-weight", o.distance_weight),
+       shape_exponent = args.number("texture-shape-exponent", o.texture_shape_exponent),
        drop_below = args.number("drop-parts-below", o.drop_parts_below),
        crease = args.number("crease", core::NormalRefitOptions{}.crease_deg);
   if (!lambda || !alpha || !epsilon || !angle || !faces || !ratio || !texture_weight || !normal_weight || !distance_weight || !drop_below ||
-      !crease)
+      !crease || !shape_exponent)
     return 2;
   if (!(*crease >= 0 && *crease <= 180)) {
     std::fprintf(stderr, "veneer simplify: --crease is an angle in degrees, in [0,180]\n");
@@ -242,6 +245,10 @@ int run_simplify(int argc, char** argv) {
     std::fprintf(stderr, "veneer simplify: --texture-weight, --normal-weight and --distance-weight must be >= 0\n");
     return 2;
   }
+  if (!(*shape_exponent >= 0 && *shape_exponent <= 8)) {
+    std::fprintf(stderr, "veneer simplify: --texture-shape-exponent must be in [0,8]\n");
+    return 2;
+  }
   if (!(*lambda >= 0 && *lambda <= 1) || !(*alpha > 0) || !(*epsilon >= 0) || !(*angle > 0 && *angle <= 180) ||
       (args.has("ratio") && !(*ratio > 0 && *ratio <= 1))) {
     std::fprintf(stderr, "veneer simplify: --lambda must be in [0,1], --alpha > 0, --epsilon >= 0, "
@@ -261,6 +268,7 @@ int run_simplify(int argc, char** argv) {
   o.texture_weight = *texture_weight;
   o.normal_weight = *normal_weight;
   o.distance_weight = *distance_weight;
+  o.texture_shape_exponent = *shape_exponent;
   o.early_reshape = !args.has("late-reshape");
   o.texture_contrast = !args.has("flat-textures");
   o.drop_parts_below = *drop_below;

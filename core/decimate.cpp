@@ -208,7 +208,10 @@ void make_room(std::vector<T>& v, size_t n) {
 
 class Decimator {
  public:
-  Decimator(Mesh mesh, const DecimateOptions& o) : opt_(o), mesh_(std::move(mesh)) {
+  // see_through: per material, whether it blends or masks (its alphaMode), which the shape
+  // weight of its texture contrast applies to (decimate.h)
+  Decimator(Mesh mesh, const DecimateOptions& o, std::vector<uint8_t> see_through)
+      : opt_(o), mesh_(std::move(mesh)), see_through_(std::move(see_through)) {
     separate_parts_at_nonmanifold_edges(mesh_);
     for (double w : o.material_texture_weight) material_tw_.push_back(o.texture_weight * (std::isfinite(w) && w > 0 ? w : 0.0));
   }
@@ -305,6 +308,7 @@ class Decimator {
   const DecimateOptions& opt_;
   Mesh mesh_;
   std::vector<double> material_tw_;  // texture_weight times each material's factor
+  std::vector<uint8_t> see_through_;  // per material: alphaMode BLEND or MASK
   double texture_weight_of(uint32_t material) const {
     return material < material_tw_.size() ? material_tw_[material] : opt_.texture_weight;
   }
@@ -1328,13 +1332,37 @@ Status Decimator::run(DecimateResult* out) {
 
   classify_vertices(out);
 
+  // default mode: a see-through material's faces weigh in E_shape by its texture weight factor,
+  // to texture_shape_exponent, over the least weight among the materials in use (decimate.h)
+  std::vector<double> shape_weight;
+  if (!opt_.paper && opt_.texture_weight > 0 && opt_.texture_shape_exponent != 0 && !material_tw_.empty()) {
+    shape_weight.assign(material_tw_.size(), 1.0);
+    std::vector<uint8_t> used(material_tw_.size(), 0);
+    double least = kInf, most = 0;
+    for (uint32_t m : mesh_.triangle_material) {
+      if (m < used.size()) used[m] = 1;
+      else least = std::min(least, 1.0), most = std::max(most, 1.0);  // a material past the list weighs 1
+    }
+    for (size_t m = 0; m < material_tw_.size(); ++m) {
+      if (m < see_through_.size() && see_through_[m])
+        shape_weight[m] = std::pow(std::max(1.0, material_tw_[m] / opt_.texture_weight), opt_.texture_shape_exponent);
+      if (used[m]) least = std::min(least, shape_weight[m]), most = std::max(most, shape_weight[m]);
+    }
+    if (!(least < most) || !std::isfinite(most)) shape_weight.clear();  // every material weighs alike
+    else
+      for (double& w : shape_weight) w /= least;
+  }
+  auto face_weight = [&](uint32_t t) {
+    const uint32_t m = mesh_.triangle_material[t];
+    return m < shape_weight.size() ? shape_weight[m] : 1.0;
+  };
   quadric_.assign(np, Quadric{});
   for (uint32_t t = 0; t < nt; ++t) {
     V3 n;
     double d, area;
     face_plane(t, &n, &d, &area);
     Quadric q;
-    q.add_plane(n, d, opt_.weight == DecimateOptions::Weight::kArea ? area : 1.0);
+    q.add_plane(n, d, (opt_.weight == DecimateOptions::Weight::kArea ? area : 1.0) * face_weight(t));
     for (uint32_t p : tpos_[t]) quadric_[p] += q;
   }
 
@@ -1359,7 +1387,7 @@ Status Decimator::run(DecimateResult* out) {
         if (!(lm > 0)) continue;
         m = m * (1.0 / lm);
         Quadric q;
-        q.add_plane(m, -dot(m, pa), kBorderWeight * dot(e, e));
+        q.add_plane(m, -dot(m, pa), kBorderWeight * dot(e, e) * face_weight(t));
         q.w = 0;
         quadric_[a] += q;
         quadric_[b] += q;
@@ -1612,6 +1640,8 @@ Status check_input(const Mesh& m) {
 // The options decimate() refuses (kInvalidInput), before it touches the input.
 Status check_options(const DecimateOptions& o) {
   if (!(o.distance_weight >= 0) || !std::isfinite(o.distance_weight)) return invalid_input("distance_weight must be >= 0");
+  if (!(o.texture_shape_exponent >= 0) || !(o.texture_shape_exponent <= 8))
+    return invalid_input("texture_shape_exponent must be within 0..8");
   if (!(o.drop_parts_below >= 0) || !std::isfinite(o.drop_parts_below))
     return invalid_input("drop_parts_below must be a fraction of the bounding-box diagonal (0 keeps every part)");
   if (o.drop_parts_below > 0 && o.keep_log)
@@ -1670,10 +1700,22 @@ DecimateResult::DropHint drop_hint(const Mesh& m, size_t target) {
 }
 
 // The run on `mesh` (the input's, copied or moved in); `rest` is the input without its mesh.
+// Per material: whether its alphaMode blends or masks (what is behind it shows through).
+std::vector<uint8_t> see_through_materials(const nlohmann::json& materials) {
+  std::vector<uint8_t> out;
+  if (!materials.is_array()) return out;
+  for (const nlohmann::json& m : materials) {
+    const auto mode = m.is_object() ? m.find("alphaMode") : m.end();
+    out.push_back(m.is_object() && mode != m.end() && mode->is_string() && (*mode == "BLEND" || *mode == "MASK"));
+  }
+  return out;
+}
+
 Result<DecimateResult> run_decimator(Mesh mesh, Asset rest, const DecimateOptions& options) {
   DecimateResult r;
   {
-    Decimator d(std::move(mesh), options);  // its working state goes before the output is built
+    // its working state goes before the output is built
+    Decimator d(std::move(mesh), options, see_through_materials(rest.materials));
     Status st = d.run(&r);
     if (!st.is_ok()) return st;
   }

@@ -83,6 +83,20 @@
 // every material weighing the same and texture_weight 0.3 (the best then), 2.013 / 2.443 now;
 // reference gradients of 0.5 and 2, texture weights of 0.1-0.4 and clamps at 6 and 10 did
 // worse on it or on the other shared models (docs/bench/peers.md).
+// On a see-through material (alphaMode BLEND or MASK) the same contrast weighs the faces in
+// E_shape too (texture_shape_exponent): where a busy layer lies over what is behind it, moving
+// the surface moves its texture against the background and against the other layers, however
+// well its vertices' UVs are kept. Each such face's plane (and an open border's constraint
+// plane) weighs max(1, c)^2 times its area, c its material's contrast weight, against 1 for
+// the other faces (all over the least weight in use: a model whose materials weigh alike
+// decimates as without it). WickerChair's two wicker shells (a weave over see-through texels,
+// contrast weight 4, clamped from 14) then keep their faces where the plain frame gives up its
+// own: at 3,664 faces (20%) 8.54 / 9.90 -> 7.80 / 9.15 unlit / lit RMS, at 4,691 faces
+// 6.81 / 7.90 -> 5.25 / 6.26; sofa_03 (a blended fringe) 1.358 -> 1.320 unlit at 50%, 4.74 ->
+// 5.02 at 10%; the furniture set's geometric mean unlit RMS at the targets 1.854 -> 1.845.
+// Measured and not used: the weight on opaque materials too (ToyCar at 10%, its textured body
+// against a plain ground, 2.70 -> 2.97), and, with it there, powers 1, 1.5 and 3 (the furniture
+// set's geometric mean 1.845, 1.846 and 1.857, against 1.844 with 2).
 // Stages 0-4 share one queue ranked by distance, so a relaxed collapse is taken exactly when it
 // is the cheapest change left. A stage 4 collapse (seam re-shaping) is priced at its distance
 // plus 0.001 times the removed vertex's share of the surface (in units of an average vertex's):
@@ -146,6 +160,10 @@ struct DecimateOptions {
   // slide of each material's base colour texture shows.
   std::vector<double> material_texture_weight;
   bool texture_contrast = true;
+  // Default mode: the power of a see-through material's texture weight factor (above) that
+  // weighs its faces in E_shape (see above); 0 weighs every face by its area alone. Ignored in
+  // paper mode.
+  double texture_shape_exponent = 2;
   // Default mode: seam re-shaping (stage 4) competes in the shared queue (see above); false
   // keeps it for when no other collapse is left. Ignored in paper mode.
   bool early_reshape = true;

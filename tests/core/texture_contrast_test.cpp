@@ -115,5 +115,59 @@ TEST(TextureContrast, DecimationKeepsTheFacesOfTheBusyTexture) {
   EXPECT_GT(weighed[0], plain[0]);
 }
 
+// Two bands of a bumpy grid, the left one under a busy texture, both of one alpha mode; the
+// positions move with smooth bumps, the UVs stay the grid's (x, y) / n, so the collapses cost
+// shape more than texture slide.
+Asset bumpy_bands(const char* alpha_mode) {
+  const int n = 24;
+  Asset a = banded_grid(n, 2);
+  add_material(a, test::checker_png(256, 256, 32), alpha_mode);
+  add_material(a, plain_png(), alpha_mode);
+  for (core::Vec3& p : a.mesh.positions) p[2] = 0.04f * std::sin(9.0f * p[0]) * std::cos(7.0f * p[1]);
+  return a;
+}
+
+core::Mesh decimated(const Asset& a, double exponent) {
+  core::DecimateOptions o;
+  o.target_faces = a.mesh.triangles.size() * 3 / 10;
+  o.texture_shape_exponent = exponent;
+  auto r = core::decimate(a, o);
+  EXPECT_TRUE(r.is_ok()) << r.status().message();
+  return r.is_ok() ? r->asset.mesh : core::Mesh{};
+}
+
+size_t faces_of(const core::Mesh& m, uint32_t material) {
+  size_t n = 0;
+  for (uint32_t t : m.triangle_material) n += t == material;
+  return n;
+}
+
+TEST(TextureContrast, ASeeThroughBusyTextureKeepsItsShapeToo) {
+  const Asset a = bumpy_bands("BLEND");
+  const core::Mesh area_only = decimated(a, 0), weighed = decimated(a, 2);
+  ASSERT_GT(faces_of(area_only, 0), 0u);
+  // the busy band's shape now weighs 16 times (its contrast weight 4, squared): it keeps faces
+  // the plain band gives up
+  EXPECT_GT(double(faces_of(weighed, 0)), 1.3 * double(faces_of(area_only, 0)));
+  EXPECT_LT(faces_of(weighed, 1), faces_of(area_only, 1));
+}
+
+TEST(TextureContrast, OpaqueMaterialsWeighTheirShapeByAreaAlone) {
+  const Asset a = bumpy_bands("OPAQUE");
+  EXPECT_EQ(test::canonical_triangles(decimated(a, 2)), test::canonical_triangles(decimated(a, 0)));
+}
+
+TEST(TextureContrast, TheShapeExponentMustBeSensible) {
+  const Asset a = bumpy_bands("BLEND");
+  for (double bad : {-1.0, 9.0, std::nan("")}) {
+    core::DecimateOptions o;
+    o.target_faces = 100;
+    o.texture_shape_exponent = bad;
+    auto r = core::decimate(a, o);
+    ASSERT_FALSE(r.is_ok()) << bad;
+    EXPECT_EQ(r.status().code(), StatusCode::kInvalidInput);
+  }
+}
+
 }  // namespace
 }  // namespace veneer
