@@ -34,7 +34,8 @@ foreach(bad "--faces;4;--drop-parts-below;-1" "--faces;4;--drop-parts-below;x" "
             "--levels;nan" "--levels;50%,1e30" "--levels;2.5"
             "--faces;4;--crease;200" "--faces;4;--crease;-1" "--faces;4;--crease;nan" "--faces;4;--paper;--crease;5"
             "--faces;4;--paper;--keep-normals" "--faces;4;--paper;--keep-positions" "--faces;4;--distance-weight;-1"
-            "--faces;4;--distance-weight;inf")
+            "--faces;4;--distance-weight;inf" "--faces;4;--texture-shape-exponent;-1"
+            "--faces;4;--texture-shape-exponent;9" "--faces;4;--texture-shape-exponent;nan")
   execute_process(COMMAND "${VENEER}" simplify "${OUT}/two-tetrahedra.obj" "${OUT}/out.glb" ${bad}
                   RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
   string(STRIP "${err}" err)
