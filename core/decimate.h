@@ -94,9 +94,9 @@
 // own: at 3,664 faces (20%) 8.54 / 9.90 -> 7.80 / 9.15 unlit / lit RMS, at 4,691 faces
 // 6.81 / 7.90 -> 5.25 / 6.26; sofa_03 (a blended fringe) 1.358 -> 1.320 unlit at 50%, 4.74 ->
 // 5.02 at 10%; the furniture set's geometric mean unlit RMS at the targets 1.854 -> 1.845.
-// Measured and not used: the weight on opaque materials too (ToyCar at 10%, its textured body
-// against a plain ground, 2.70 -> 2.97), and, with it there, powers 1, 1.5 and 3 (the furniture
-// set's geometric mean 1.845, 1.846 and 1.857, against 1.844 with 2).
+// Measured and not used: the weight on opaque materials too (ToyCar at 10%: 2.70 -> 2.97),
+// and, with it there, powers 1, 1.5 and 3 (the furniture set's geometric mean 1.845, 1.846 and
+// 1.857, against 1.844 with 2).
 // Stages 0-4 share one queue ranked by distance, so a relaxed collapse is taken exactly when it
 // is the cheapest change left. A stage 4 collapse (seam re-shaping) is priced at its distance
 // plus 0.001 times the removed vertex's share of the surface (in units of an average vertex's):
