@@ -1699,7 +1699,6 @@ DecimateResult::DropHint drop_hint(const Mesh& m, size_t target) {
   return {};
 }
 
-// The run on `mesh` (the input's, copied or moved in); `rest` is the input without its mesh.
 // Per material: whether its alphaMode blends or masks (what is behind it shows through).
 std::vector<uint8_t> see_through_materials(const nlohmann::json& materials) {
   std::vector<uint8_t> out;
@@ -1711,6 +1710,7 @@ std::vector<uint8_t> see_through_materials(const nlohmann::json& materials) {
   return out;
 }
 
+// The run on `mesh` (the input's, copied or moved in); `rest` is the input without its mesh.
 Result<DecimateResult> run_decimator(Mesh mesh, Asset rest, const DecimateOptions& options) {
   DecimateResult r;
   {

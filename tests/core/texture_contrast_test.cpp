@@ -146,8 +146,8 @@ TEST(TextureContrast, ASeeThroughBusyTextureKeepsItsShapeToo) {
   const Asset a = bumpy_bands("BLEND");
   const core::Mesh area_only = decimated(a, 0), weighed = decimated(a, 2);
   ASSERT_GT(faces_of(area_only, 0), 0u);
-  // the busy band's shape now weighs 16 times (its contrast weight 4, squared): it keeps faces
-  // the plain band gives up
+  // the busy band's shape now weighs by its contrast weight squared, the plain band's (weight
+  // 1 or less) by area: the busy band keeps faces the plain one gives up
   EXPECT_GT(double(faces_of(weighed, 0)), 1.3 * double(faces_of(area_only, 0)));
   EXPECT_LT(faces_of(weighed, 1), faces_of(area_only, 1));
 }
