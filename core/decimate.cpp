@@ -21,6 +21,7 @@
 #include <optional>
 
 #include "core/geometry_internal.h"
+#include "core/json_read.h"
 #include "core/mesh_query.h"
 #include "core/texture_contrast.h"
 
@@ -1703,10 +1704,7 @@ DecimateResult::DropHint drop_hint(const Mesh& m, size_t target) {
 std::vector<uint8_t> see_through_materials(const nlohmann::json& materials) {
   std::vector<uint8_t> out;
   if (!materials.is_array()) return out;
-  for (const nlohmann::json& m : materials) {
-    const auto mode = m.is_object() ? m.find("alphaMode") : m.end();
-    out.push_back(m.is_object() && mode != m.end() && mode->is_string() && (*mode == "BLEND" || *mode == "MASK"));
-  }
+  for (const nlohmann::json& m : materials) out.push_back(std::string(alpha_mode_name(&m)) != "OPAQUE");
   return out;
 }
 

@@ -250,7 +250,8 @@ struct DecimateResult {
 // Preconditions: none on the mesh (locked regions are detected); wedge arrays consistent.
 // Errors: kInvalidInput for inconsistent arrays (check_mesh() in core/asset.h, and degenerate
 // triangles) or options it refuses (drop_parts_below negative, NaN, or with keep_log or paper;
-// distance_weight negative or not finite); kCancelled when progress returns false.
+// distance_weight negative or not finite; texture_shape_exponent outside [0, 8] or NaN);
+// kCancelled when progress returns false.
 Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& options);
 
 // The same, decimating the input's own mesh instead of a copy of it: the peak memory is lower by

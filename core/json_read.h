@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <string>
 
 #include <nlohmann/json.hpp>
 
@@ -35,6 +36,15 @@ inline int64_t index_or_none(const nlohmann::json* j) {
     return v < 0 || v > int64_t(1) << 31 ? -1 : v;
   }
   return -1;
+}
+
+// A glTF material's alphaMode: "BLEND", "MASK", or "OPAQUE" (also when it is missing, not a
+// string or none of the three).
+inline const char* alpha_mode_name(const nlohmann::json* material) {
+  const nlohmann::json* mode = member(material, "alphaMode");
+  if (mode == nullptr || !mode->is_string()) return "OPAQUE";
+  const std::string& m = mode->get_ref<const std::string&>();
+  return m == "BLEND" ? "BLEND" : m == "MASK" ? "MASK" : "OPAQUE";
 }
 
 }  // namespace veneer::core

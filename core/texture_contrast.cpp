@@ -111,8 +111,7 @@ std::vector<double> texture_contrast(const Asset& asset, const TextureContrastOp
       it = images.emplace(src, decoded.is_ok() ? std::make_unique<DecodedImage>(std::move(*decoded)) : nullptr).first;
     }
     if (!it->second) continue;
-    const nlohmann::json* mode = member(mat, "alphaMode");
-    const std::string mode_name = mode && mode->is_string() ? mode->get<std::string>() : "OPAQUE";
+    const std::string mode_name = alpha_mode_name(mat);
     const int alpha_mode = mode_name == "BLEND" ? 1 : mode_name == "MASK" ? 2 : 0;
     grids[i] = std::make_unique<ContrastGrid>(
         contrast_grid(*it->second, factor, alpha_mode, number_or(member(mat, "alphaCutoff"), 0.5)));

@@ -156,12 +156,9 @@ class Preparer {
     if (number_array(member(pbr, "baseColorFactor"), factor, 4))
       out.base_color_factor = {factor[0], factor[1], factor[2], factor[3]};
 
-    const nlohmann::json* mode = member(mat, "alphaMode");
-    if (mode != nullptr && mode->is_string()) {
-      const std::string& m = mode->get_ref<const std::string&>();
-      if (m == "MASK") out.alpha_mode = AlphaMode::kMask;
-      else if (m == "BLEND") out.alpha_mode = AlphaMode::kBlend;
-    }
+    const std::string mode = alpha_mode_name(mat);
+    if (mode == "MASK") out.alpha_mode = AlphaMode::kMask;
+    else if (mode == "BLEND") out.alpha_mode = AlphaMode::kBlend;
     out.alpha_cutoff = float(number_or(member(mat, "alphaCutoff"), 0.5));
     const nlohmann::json* ds = member(mat, "doubleSided");
     out.double_sided = ds != nullptr && ds->is_boolean() && ds->get<bool>();
