@@ -12,6 +12,24 @@
 #include "proto/codec_internal.h"
 
 namespace veneer::proto {
+
+std::string content_hash(const void* data, size_t size) {
+  uint64_t h = 1469598103934665603ull;
+  const uint8_t* p = static_cast<const uint8_t*>(data);
+  for (size_t i = 0; i < size; ++i) {
+    h ^= p[i];
+    h *= 1099511628211ull;
+  }
+  static const char* hex = "0123456789abcdef";
+  std::string s(16, '0');
+  for (int i = 15; i >= 0; --i, h >>= 4) s[size_t(i)] = hex[h & 15];
+  return s;
+}
+
+bool valid_content_hash(const std::string& h) {
+  return h.size() == 16 && h.find_first_not_of("0123456789abcdef") == std::string::npos;
+}
+
 namespace internal {
 
 int32_t error_code(double e) {
@@ -26,17 +44,7 @@ float error_value(int32_t code) {
   return float(std::exp2(-double(code) / 16.0));
 }
 
-std::string hash_hex(const std::vector<uint8_t>& bytes) {
-  uint64_t h = 1469598103934665603ull;
-  for (uint8_t b : bytes) {
-    h ^= b;
-    h *= 1099511628211ull;
-  }
-  static const char* hex = "0123456789abcdef";
-  std::string s(16, '0');
-  for (int i = 15; i >= 0; --i, h >>= 4) s[size_t(i)] = hex[h & 15];
-  return s;
-}
+std::string hash_hex(const std::vector<uint8_t>& bytes) { return content_hash(bytes.data(), bytes.size()); }
 
 namespace {
 

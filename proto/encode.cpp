@@ -112,7 +112,8 @@ Result<Encoded> encode(const core::ProgressiveMesh& pm, const EncodeOptions& o) 
   json images = json::array();
   for (size_t i = 0; i < pm.base.images.size(); ++i) {
     const core::Image& im = pm.base.images[i];
-    images.push_back({{"name", im.name}, {"mimeType", im.mime_type}, {"uri", texture_file_name(im, i)}, {"bytes", im.bytes.size()}});
+    images.push_back({{"name", im.name}, {"mimeType", im.mime_type}, {"uri", texture_file_name(im, i)}, {"bytes", im.bytes.size()},
+                      {"hash", hash_hex(im.bytes)}});
   }
   json previews = json::array();
   if (o.preview_max_side > 0) {
@@ -123,7 +124,7 @@ Result<Encoded> encode(const core::ProgressiveMesh& pm, const EncodeOptions& o) 
       if (!p.is_ok()) continue;  // served alone (make_preview says why; none of it is an error here)
       Encoded::TexturePreview tp{i, preview_file_name(i, p->image.mime_type), std::move(p->image.bytes)};
       previews.push_back({{"image", i}, {"uri", tp.file}, {"mimeType", p->image.mime_type}, {"bytes", tp.bytes.size()},
-                          {"width", p->width}, {"height", p->height}});
+                          {"width", p->width}, {"height", p->height}, {"hash", hash_hex(tp.bytes)}});
       enc.previews.push_back(std::move(tp));
     }
   }
@@ -212,6 +213,12 @@ bool is_uint(const json& j, const char* key) {
   return j.contains(key) && j[key].is_number_integer() && (j[key].is_number_unsigned() || j[key].get<int64_t>() >= 0);
 }
 bool is_num(const json& j, const char* key) { return j.contains(key) && j[key].is_number() && std::isfinite(j[key].get<double>()); }
+// a file's hash: required for the base and batches, optional (4.1) for images and previews
+bool hash_ok(const json& j, const char* key, bool required) {
+  const json& h = field(j, key);
+  if (h.is_null()) return !required;
+  return h.is_string() && valid_content_hash(h.get<std::string>());
+}
 bool safe_url(const json& j) {
   if (!j.is_string()) return false;
   static const std::regex re("^(base|batches/[0-9]+|textures/[A-Za-z0-9_-][A-Za-z0-9._-]*)$");
@@ -231,14 +238,14 @@ Status validate_manifest(const json& m) {
   if (!is_num(m, "diagonal")) return corrupt("manifest has no diagonal");
   const json* base = m.contains("base") ? &m["base"] : nullptr;
   if (!base || !base->is_object() || !safe_url(field(*base, "url")) || !is_uint(*base, "bytes") || !is_uint(*base, "faces") ||
-      !is_uint(*base, "wedges") || !is_num(*base, "error") || !field(*base, "hash").is_string())
+      !is_uint(*base, "wedges") || !is_num(*base, "error") || !hash_ok(*base, "hash", true))
     return corrupt("manifest base entry is missing fields");
   if (!m.contains("batches") || !m["batches"].is_array()) return corrupt("manifest has no batch list");
   uint64_t next = 0;
   for (size_t k = 0; k < m["batches"].size(); ++k) {
     const json& b = m["batches"][k];
     if (!b.is_object() || !safe_url(field(b, "url")) || !is_uint(b, "first_split") || !is_uint(b, "splits") || !is_uint(b, "faces") ||
-        !is_uint(b, "wedges") || !is_uint(b, "bytes") || !is_num(b, "error") || !field(b, "hash").is_string())
+        !is_uint(b, "wedges") || !is_uint(b, "bytes") || !is_num(b, "error") || !hash_ok(b, "hash", true))
       return corrupt("manifest batch " + std::to_string(k) + " is missing fields");
     if (b["first_split"].get<uint64_t>() != next) return corrupt("manifest batch " + std::to_string(k) + " does not follow the previous one");
     next += b["splits"].get<uint64_t>();
@@ -253,14 +260,14 @@ Status validate_manifest(const json& m) {
   for (const char* key : {"materials", "textures", "samplers", "images"})
     if (!g.contains(key) || !g[key].is_array()) return corrupt(std::string("manifest gltf.") + key + " is not an array");
   for (const json& im : g["images"])
-    if (!im.is_object() || !safe_url(field(im, "uri")) || !field(im, "mimeType").is_string()) return corrupt("manifest image entry is invalid");
+    if (!im.is_object() || !safe_url(field(im, "uri")) || !field(im, "mimeType").is_string() || !hash_ok(im, "hash", false)) return corrupt("manifest image entry is invalid");
   if (!m.contains("parts") || !m["parts"].is_array()) return corrupt("manifest has no parts");
   if (m.contains("previews")) {
     const json& ps = m["previews"];
     if (!ps.is_array()) return corrupt("manifest previews is not an array");
     for (const json& p : ps)
       if (!p.is_object() || !is_uint(p, "image") || p["image"].get<uint64_t>() >= g["images"].size() || !safe_url(field(p, "uri")) ||
-          !field(p, "mimeType").is_string() || !is_uint(p, "bytes") || !is_uint(p, "width") || !is_uint(p, "height"))
+          !field(p, "mimeType").is_string() || !is_uint(p, "bytes") || !is_uint(p, "width") || !is_uint(p, "height") || !hash_ok(p, "hash", false))
         return corrupt("manifest preview entry is invalid");
   }
   return Status::ok();

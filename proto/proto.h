@@ -34,7 +34,7 @@ namespace veneer::proto {
 
 // The version this build writes, and the oldest major it still reads (FORMAT.md "Versions").
 inline constexpr int kFormatMajor = 4;
-inline constexpr int kFormatMinor = 0;
+inline constexpr int kFormatMinor = 1;
 inline constexpr int kOldestReadMajor = 1;
 inline constexpr const char* kReadsVersions = "1.x, 2.x, 3.x and 4.x";
 
@@ -193,6 +193,13 @@ Status decode_batch(const uint8_t* data, size_t size, DecodeState& state, const 
 
 // Checks a manifest's shape and values (types, counts, ranges, relative URLs without "..").
 Status validate_manifest(const nlohmann::json& manifest);
+
+// The content hash the manifest gives each file (`hash`: 64-bit FNV-1a from the offset basis
+// 1469598103934665603, 16 lower-case hex characters; the basis every stored manifest used,
+// one digit short of FNV's published one, so it stays). A client fetches `url?h=hash`; the server answers that URL as immutable only
+// while the file it names has that hash (FORMAT.md section 5, "Fetching").
+std::string content_hash(const void* data, size_t size);
+bool valid_content_hash(const std::string& h);
 
 // The materials, textures, samplers, parts and extensions a manifest carries, as an Asset with
 // an empty mesh; images get their name, mime type and uri ("textures/..."), bytes left empty

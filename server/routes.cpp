@@ -6,10 +6,10 @@
 //   GET    /v1/models/{id}/, .../manifest.json the same (the manifest's relative urls resolve against
 //                                             /v1/models/{id}/)
 //   DELETE /v1/models/{id}                    (token) 204
-//   GET    /v1/models/{id}/base               base.vnb
-//   GET    /v1/models/{id}/batches/{k}        batch-k.vns
+//   GET    /v1/models/{id}/base[?h=HASH]      base.vnb (immutable with the manifest's h; serve_stored)
+//   GET    /v1/models/{id}/batches/{k}[?h=]   batch-k.vns
 //   GET    /v1/models/{id}/stream?from=&to=|faces=   batches [from, to) in one chunked response
-//   GET    /v1/models/{id}/textures/{name}    an image file as uploaded, or its preview (N.preview.jpg)
+//   GET    /v1/models/{id}/textures/{name}[?h=] an image file as uploaded, or its preview (N.preview.jpg)
 //   GET    /v1/models/{id}/lod.glb?faces=N|level=NAME|ratio=R[&draco=1][&textures=preview][&normals=refit]
 //                                  [&positions=fit]
 //   GET    /v1/models/{id}/info               the server's index (levels with split counts, batches)
@@ -39,6 +39,7 @@
 
 #include "core/json_text.h"
 #include "core/io/import.h"
+#include "proto/proto.h"
 #include "server/hash.h"
 #include "server/lod.h"
 #include "server/routes.h"
@@ -226,9 +227,24 @@ void send_bytes(const Request& req, Response& res, const std::string& etag, std:
   res.set_content(reinterpret_cast<const char*>(bytes.data()), bytes.size(), type);
 }
 
-// Serves a file of the store (content-addressed: immutable).
+// How a stored file may be cached. The model id names the model's bytes and build options, not
+// the code that built it, so a model deleted and built again by a newer Veneer keeps its URLs
+// with other bytes behind them: only a URL that names the file's content hash is immutable.
+enum class Caching {
+  kByHash,      // `?h=<the manifest's hash>`: immutable while the file has that hash, 404 once it has not; without h, no-cache
+  kRevalidate,  // no-cache (revalidate with the ETag): the manifest, info.json, cached levels
+};
+
+// Serves a file of the store with its ETag ("\"<proto::content_hash>\"", the manifest's hash).
 void serve_stored(Service::Impl& ctx, const Request& req, Response& res, const std::string& id, const std::string& rel,
-                  const std::string& type, const char* cache_control = kImmutable) {
+                  const std::string& type, Caching caching = Caching::kByHash) {
+  std::string wanted;
+  if (caching == Caching::kByHash && req.has_param("h")) {
+    wanted = req.get_param_value("h");
+    if (!proto::valid_content_hash(wanted))
+      return fail(res, 400, "bad_request", "h must be a content hash of the manifest (16 lower-case hex characters)");
+  }
+  const char* cache_control = wanted.empty() ? "no-cache" : kImmutable;
   const std::string path = ctx.store->path(id, rel);
   struct stat st;
   if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) {
@@ -237,19 +253,31 @@ void serve_stored(Service::Impl& ctx, const Request& req, Response& res, const s
   }
   const int64_t mtime = int64_t(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
   std::string etag = ctx.etags.lookup(path, uint64_t(st.st_size), mtime);
-  if (!etag.empty() && etag_matches(req, etag)) {
+  std::vector<uint8_t> bytes;
+  if (etag.empty()) {
+    auto read = read_whole_file(path);
+    if (!read.is_ok()) return fail(res, read.status());
+    bytes = std::move(*read);
+    etag = ctx.etags.get_or_hash(path, uint64_t(st.st_size), mtime, bytes);
+  }
+  if (!wanted.empty() && etag != "\"" + wanted + "\"") {
+    res.set_header("Cache-Control", "no-store");
+    return fail(res, 404, "not_found",
+                "this file's content hash is " + etag.substr(1, etag.size() - 2) + ", not " + wanted +
+                    ": the manifest that named it is out of date; fetch the manifest again");
+  }
+  if (etag_matches(req, etag)) {
     res.set_header("ETag", etag);
     res.set_header("Cache-Control", cache_control);
     res.status = 304;
     return;
   }
-  auto bytes = read_whole_file(path);
-  if (!bytes.is_ok()) {
-    fail(res, bytes.status());
-    return;
+  if (bytes.empty() && st.st_size > 0) {
+    auto read = read_whole_file(path);
+    if (!read.is_ok()) return fail(res, read.status());
+    bytes = std::move(*read);
   }
-  if (etag.empty()) etag = ctx.etags.get_or_hash(path, uint64_t(st.st_size), mtime, *bytes);
-  send_bytes(req, res, etag, std::move(*bytes), type, cache_control);
+  send_bytes(req, res, etag, std::move(bytes), type, cache_control);
 }
 
 std::multimap<std::string, std::string> params_of(const Request& req) {
@@ -462,7 +490,7 @@ void get_model(Service::Impl& ctx, const Request& req, Response& res) {
   if (!model_id(req, res, id)) return;
   ModelStatus s = ctx.store->status(id);
   switch (s.state) {
-    case ModelState::kReady: return serve_stored(ctx, req, res, id, "manifest.json", "application/json");
+    case ModelState::kReady: return serve_stored(ctx, req, res, id, "manifest.json", "application/json", Caching::kRevalidate);
     case ModelState::kMissing: return fail(res, 404, "not_found", "no model " + id);
     case ModelState::kFailed: {
       res.set_header("Cache-Control", "no-store");
@@ -498,7 +526,7 @@ void get_base(Service::Impl& ctx, const Request& req, Response& res) {
 void get_info(Service::Impl& ctx, const Request& req, Response& res) {
   std::string id;
   if (!model_id(req, res, id) || !require_ready(ctx, res, id)) return;
-  serve_stored(ctx, req, res, id, "info.json", "application/json");
+  serve_stored(ctx, req, res, id, "info.json", "application/json", Caching::kRevalidate);
 }
 
 std::string batch_name(size_t k) {
@@ -558,7 +586,7 @@ void get_stream(Service::Impl& ctx, const Request& req, Response& res) {
     files.push_back(ctx.store->path(id, batch_name(b)));
     total += info["batches"][b].value("bytes", uint64_t(0));
   }
-  res.set_header("Cache-Control", kImmutable);
+  res.set_header("Cache-Control", "no-cache");  // the batches' own URLs with ?h= are the cacheable ones
   res.set_header("X-Veneer-Batches", std::to_string(from) + "-" + std::to_string(to));
   res.set_header("X-Veneer-Bytes", std::to_string(total));
   auto next = std::make_shared<size_t>(0);
@@ -594,10 +622,10 @@ void get_lod(Service::Impl& ctx, const Request& req, Response& res) {
     return fail(res, 400, "bad_request", r.status().message());
   }
   const std::string name = lod_cache_name(*r, *info);
-  if (ctx.store->exists(id, name)) return serve_stored(ctx, req, res, id, name, "model/gltf-binary");
+  if (ctx.store->exists(id, name)) return serve_stored(ctx, req, res, id, name, "model/gltf-binary", Caching::kRevalidate);
   HeavyWork work(ctx, res);
   if (!work.entered) return;
-  if (ctx.store->exists(id, name)) return serve_stored(ctx, req, res, id, name, "model/gltf-binary");  // made while waiting
+  if (ctx.store->exists(id, name)) return serve_stored(ctx, req, res, id, name, "model/gltf-binary", Caching::kRevalidate);  // made while waiting
   auto glb = materialize_lod(*ctx.store, id, *r);
   if (!glb.is_ok()) return fail(res, glb.status());
   size_t cached = 0;
@@ -608,8 +636,8 @@ void get_lod(Service::Impl& ctx, const Request& req, Response& res) {
     Status st = ctx.store->write_file(id, name, glb->data(), glb->size());
     (void)st;  // the cache is an optimization: serve the bytes anyway
   }
-  std::string etag = "\"" + hash_hex(glb->data(), glb->size()) + "\"";
-  send_bytes(req, res, etag, std::move(*glb), "model/gltf-binary", kImmutable);
+  std::string etag = "\"" + proto::content_hash(glb->data(), glb->size()) + "\"";  // as serve_stored's, for the cached copy
+  send_bytes(req, res, etag, std::move(*glb), "model/gltf-binary", "no-cache");
 }
 
 void get_health(Service::Impl& ctx, const Request&, Response& res) {
@@ -646,11 +674,14 @@ nlohmann::json openapi() {
                    {"schema", {{"type", "string"}, {"pattern", "^[0-9a-f]{32}$"}}}};
   json error = {{"description", "error"},
                 {"content", {{"application/json", {{"schema", {{"$ref", "#/components/schemas/Error"}}}}}}}};
-  json bin = {{"description", "bytes (ETag, Range, immutable caching)"},
+  json bin = {{"description", "bytes (ETag, Range; immutable caching when h= names their hash, else no-cache)"},
               {"content", {{"application/octet-stream", json::object()}}}};
   auto q = [](const char* name, const char* type, const char* desc) {
     return json{{"name", name}, {"in", "query"}, {"required", false}, {"description", desc}, {"schema", {{"type", type}}}};
   };
+  json h_param = {{"name", "h"}, {"in", "query"}, {"required", false},
+                  {"description", "the file's hash from the manifest: the answer is immutable; 404 when the file has another hash"},
+                  {"schema", {{"type", "string"}, {"pattern", "^[0-9a-f]{16}$"}}}};
   json paths = json::object();
   paths["/v1/models"] = {
       {"post",
@@ -681,10 +712,10 @@ nlohmann::json openapi() {
        {{"summary", "Delete a model"},
         {"security", json::array({{{"bearer", json::array()}}})},
         {"responses", {{"204", {{"description", "deleted"}}}, {"401", error}, {"403", error}, {"404", error}, {"409", error}}}}}};
-  paths["/v1/models/{id}/base"] = {{"parameters", json::array({id_param})},
-                                   {"get", {{"summary", "base.vnb"}, {"responses", {{"200", bin}, {"404", error}}}}}};
+  paths["/v1/models/{id}/base"] = {{"parameters", json::array({id_param, h_param})},
+                                   {"get", {{"summary", "base.vnb"}, {"responses", {{"200", bin}, {"400", error}, {"404", error}}}}}};
   paths["/v1/models/{id}/batches/{k}"] = {
-      {"parameters", json::array({id_param, {{"name", "k"}, {"in", "path"}, {"required", true}, {"schema", {{"type", "integer"}}}}})},
+      {"parameters", json::array({id_param, h_param, {{"name", "k"}, {"in", "path"}, {"required", true}, {"schema", {{"type", "integer"}}}}})},
       {"get", {{"summary", "batch-k.vns"}, {"responses", {{"200", bin}, {"404", error}}}}}};
   paths["/v1/models/{id}/stream"] = {
       {"parameters", json::array({id_param, q("from", "integer", "first batch (default 0)"),
@@ -692,7 +723,7 @@ nlohmann::json openapi() {
                                   q("faces", "integer", "instead of to: up to the first batch reaching N faces")})},
       {"get", {{"summary", "Batches [from, to) concatenated, chunked"}, {"responses", {{"200", bin}, {"400", error}}}}}};
   paths["/v1/models/{id}/textures/{name}"] = {
-      {"parameters", json::array({id_param, {{"name", "name"}, {"in", "path"}, {"required", true},
+      {"parameters", json::array({id_param, h_param, {{"name", "name"}, {"in", "path"}, {"required", true},
                                              {"schema", {{"type", "string"}, {"pattern", "^[A-Za-z0-9._-]+$"}}}}})},
       {"get", {{"summary", "A texture image as uploaded, or a preview the manifest lists"}, {"responses", {{"200", bin}, {"404", error}}}}}};
   paths["/v1/models/{id}/lod.glb"] = {
@@ -821,7 +852,7 @@ std::string EtagCache::lookup(const std::string& path, uint64_t size, int64_t mt
 
 std::string EtagCache::get_or_hash(const std::string& path, uint64_t size, int64_t mtime_ns,
                                    const std::vector<uint8_t>& bytes) {
-  std::string etag = "\"" + hash_hex(bytes.data(), bytes.size()) + "\"";
+  std::string etag = "\"" + proto::content_hash(bytes.data(), bytes.size()) + "\"";
   std::lock_guard<std::mutex> lock(mu_);
   if (entries_.size() > 200000) entries_.clear();
   entries_[path] = {size, mtime_ns, etag};

@@ -20,7 +20,8 @@ namespace veneer::server {
 // ETags of stored files, hashed once per (path, size, mtime).
 class EtagCache {
  public:
-  // The strong ETag ("\"<32 hex>\"") of `bytes`, which are the content of `path` at (size, mtime).
+  // The strong ETag ("\"<proto::content_hash>\"", the hash the manifest gives the file) of
+  // `bytes`, which are the content of `path` at (size, mtime).
   std::string get_or_hash(const std::string& path, uint64_t size, int64_t mtime_ns, const std::vector<uint8_t>& bytes);
   std::string lookup(const std::string& path, uint64_t size, int64_t mtime_ns);
 

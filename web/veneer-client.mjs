@@ -991,6 +991,15 @@ function yieldToPage() {
 // ---------------------------------------------------------------- manifest
 
 const SAFE_URL = /^(base|batches\/[0-9]+|textures\/[A-Za-z0-9._-]+)$/;
+const HASH = /^[0-9a-f]{16}$/;
+// A file's URL relative to the model, with its content hash (FORMAT.md section 5, "Fetching"):
+// the server answers `url?h=hash` as immutable while the file has that hash, and 404 once a
+// newer build has replaced it, so a cache never mixes files of two builds.
+function fileUrl(entry, key, baseUrl) {
+  const url = new URL(entry[key], baseUrl);
+  if (entry.hash !== undefined) url.search = `h=${entry.hash}`;
+  return url.href;
+}
 function validateManifest(m) {
   const bad = (what) => { throw corrupt(`manifest: ${what}`); };
   const isUint = (v) => Number.isInteger(v) && v >= 0;
@@ -999,12 +1008,14 @@ function validateManifest(m) {
   if (typeof m.id !== 'string') bad('id');
   if (!Number.isFinite(m.diagonal)) bad('diagonal');
   const b = m.base;
-  if (!b || !SAFE_URL.test(b.url) || b.url.includes('..') || !isUint(b.bytes) || !isUint(b.faces) || !isUint(b.wedges)) bad('base');
+  const hashOk = (x, required) => (x.hash === undefined ? !required : typeof x.hash === 'string' && HASH.test(x.hash));
+  if (!b || !SAFE_URL.test(b.url) || b.url.includes('..') || !isUint(b.bytes) || !isUint(b.faces) || !isUint(b.wedges) ||
+    !hashOk(b, true)) bad('base');
   if (!Array.isArray(m.batches)) bad('batches');
   let next = 0;
   m.batches.forEach((x, k) => {
     if (!x || !SAFE_URL.test(x.url) || !isUint(x.first_split) || !isUint(x.splits) || !isUint(x.faces) || !isUint(x.bytes) ||
-      !Number.isFinite(x.error)) bad(`batch ${k}`);
+      !Number.isFinite(x.error) || !hashOk(x, true)) bad(`batch ${k}`);
     if (x.first_split !== next) bad(`batch ${k} does not follow the previous one`);
     next += x.splits;
   });
@@ -1013,12 +1024,12 @@ function validateManifest(m) {
   if (!Array.isArray(m.levels)) bad('levels');
   const g = m.gltf;
   if (!g || !Array.isArray(g.materials) || !Array.isArray(g.textures) || !Array.isArray(g.images)) bad('gltf');
-  for (const im of g.images) if (!im || !SAFE_URL.test(im.uri) || typeof im.mimeType !== 'string') bad('image entry');
+  for (const im of g.images) if (!im || !SAFE_URL.test(im.uri) || typeof im.mimeType !== 'string' || !hashOk(im, false)) bad('image entry');
   if (m.previews !== undefined) {
     if (!Array.isArray(m.previews)) bad('previews');
     for (const p of m.previews)
       if (!p || !isUint(p.image) || p.image >= g.images.length || !SAFE_URL.test(p.uri) || typeof p.mimeType !== 'string' ||
-        !isUint(p.bytes) || !isUint(p.width) || !isUint(p.height)) bad('preview entry');
+        !isUint(p.bytes) || !isUint(p.width) || !isUint(p.height) || !hashOk(p, false)) bad('preview entry');
   }
   return next;
 }
@@ -1042,8 +1053,8 @@ function buildMaterials(manifest, baseUrl, hasColors, hasNormals, usePreviews, p
   const g = manifest.gltf;
   const previewOf = new Map();
   if (usePreviews && Array.isArray(manifest.previews)) for (const p of manifest.previews) previewOf.set(p.image, p);
-  const fetchImage = (uri, bytes) => {
-    const url = new URL(uri, baseUrl).href;
+  const fetchImage = (entry) => {
+    const url = fileUrl(entry, 'uri', baseUrl), bytes = entry.bytes;
     const p = typeof createImageBitmap !== 'undefined'
       ? new THREE.ImageBitmapLoader().setOptions({ imageOrientation: 'none', premultiplyAlpha: 'none' }).loadAsync(url)
       : new THREE.ImageLoader().loadAsync(url);
@@ -1057,7 +1068,7 @@ function buildMaterials(manifest, baseUrl, hasColors, hasNormals, usePreviews, p
   const fullImage = (index) => {
     if (!fullCache.has(index)) {
       const im = g.images[index];
-      const fetchFull = () => fetchImage(im.uri, im.bytes);
+      const fetchFull = () => fetchImage(im);
       fullCache.set(index, previewOf.has(index) ? fullGate.then(fetchFull) : fetchFull());
     }
     return fullCache.get(index);
@@ -1068,9 +1079,9 @@ function buildMaterials(manifest, baseUrl, hasColors, hasNormals, usePreviews, p
     const pv = previewOf.get(index);
     if (!pv) return fullImage(index);
     if (!previewCache.has(index)) {
-      previewCache.set(index, fetchImage(pv.uri, pv.bytes).catch(() => {
+      previewCache.set(index, fetchImage(pv).catch(() => {
         // no preview after all: the full image at once (not behind the gate it would hold shut)
-        const direct = fetchImage(im.uri, im.bytes);
+        const direct = fetchImage(im);
         fullCache.set(index, direct);
         previewOf.delete(index);
         return direct;
@@ -1221,6 +1232,8 @@ export class VeneerModel extends EventTarget {
 
   async _get(url, what) {
     const res = await this.fetch(url);
+    if (res.status === 404 && /[?&]h=/.test(url))
+      throw new VeneerError(`${what}: the model was built again since its manifest was read (HTTP 404 for ${url}); load it again`);
     if (!res.ok) throw new VeneerError(`${what}: HTTP ${res.status} from ${url}`);
     return res;
   }
@@ -1237,7 +1250,7 @@ export class VeneerModel extends EventTarget {
     this.totalSplits = validateManifest(manifest);
     this.manifest = manifest;
     this.timing.manifest = performance.now() - this.timing.start;
-    const baseRes = await this._get(new URL(manifest.base.url, this.baseUrl).href, 'base');
+    const baseRes = await this._get(fileUrl(manifest.base, 'url', this.baseUrl), 'base');
     const bytes = new Uint8Array(await baseRes.arrayBuffer());
     this.bytes += bytes.length;
     const h = parseBaseHeader(bytes);
@@ -1720,7 +1733,7 @@ export class VeneerModel extends EventTarget {
     const want = (k) => {
       if (!this._fetches.has(k)) {
         const b = this.manifest.batches[k];
-        this._fetches.set(k, this._get(new URL(b.url, this.baseUrl).href, `batch ${k}`)
+        this._fetches.set(k, this._get(fileUrl(b, 'url', this.baseUrl), `batch ${k}`)
           .then((r) => r.arrayBuffer()).then((a) => new Uint8Array(a)));
       }
       return this._fetches.get(k);

@@ -40,6 +40,13 @@ try {
   const errors = [];
   page.on('pageerror', (e) => errors.push('pageerror: ' + String(e)));
   page.on('console', (m) => { if (m.type() === 'error') errors.push('console: ' + m.text()); });
+  // the model files the page fetched, with their cache headers (FORMAT.md section 5, "Fetching")
+  const fetched = [];
+  page.on('response', (r) => {
+    const u = new URL(r.url());
+    const m = /^\/v1\/models\/([0-9a-f]{32})\/(base|batches\/[0-9]+|textures\/[^/]+)$/.exec(u.pathname);
+    if (m) fetched.push({ id: m[1], file: m[2], search: u.search, status: r.status(), cache: r.headers()['cache-control'] || '' });
+  });
   page.setDefaultTimeout(60000);
   // the uploaded source files (glTF + bin + textures) under /__source/, for the comparison
   const sourceDirs = Object.fromEntries(entries.map((e) => [path.basename(e.file), path.dirname(e.file)]));
@@ -104,6 +111,15 @@ try {
       return { h0, full: performance.now() - v.timing.start, refine: performance.now() - t, bytes: m.bytes };
     }), 120000, 'refine to full');
     console.log(`${name}: full level ${t0.full.toFixed(0)} ms after open (fetch+decode+apply ${t0.refine.toFixed(0)} ms, ${t0.bytes} bytes)`);
+    // every base and batch was fetched by its content hash, and answered as immutable
+    const mine = fetched.filter((f) => f.id === e.id && f.status === 200 && !f.file.startsWith('textures/'));
+    const hashes = new Map([['base', manifest.base.hash], ...manifest.batches.map((b) => [b.url, b.hash])]);
+    const unhashed = mine.filter((f) => f.search !== `?h=${hashes.get(f.file)}` || !f.cache.includes('immutable'));
+    const batchesSeen = new Set(mine.filter((f) => f.file.startsWith('batches/')).map((f) => f.file)).size;
+    console.log(`${name}: ${mine.length} base and batch responses, ${batchesSeen} of ${manifest.batches.length} batches, ` +
+      `${unhashed.length} not by hash or not immutable`);
+    if (batchesSeen !== manifest.batches.length || unhashed.length)
+      fail(`${name}: files fetched without their hash or not immutable: ${JSON.stringify(unhashed.slice(0, 3))}`);
 
     // hashes at several levels, refining and coarsening
     const order = [total, mid, 0, mid, total];
@@ -305,7 +321,7 @@ try {
   // disk's (3.0) end with a split at a vertex of valence ~100, past the coders' short-list paths
   const goldenDir = path.resolve(path.dirname(new URL(import.meta.url).pathname), '../data/golden');
   const goldenFiles = {}; // URL path -> file
-  const goldenSets = [['grid', 'v1.0'], ['grid', 'v2.0'], ['grid', 'v3.0'], ['grid', 'v3.1'], ['grid', 'v4.0'], ['fan', 'v3.0'], ['fan', 'v3.1'], ['fan', 'v4.0']];
+  const goldenSets = [['grid', 'v1.0'], ['grid', 'v2.0'], ['grid', 'v3.0'], ['grid', 'v3.1'], ['grid', 'v4.0'], ['grid', 'v4.1'], ['fan', 'v3.0'], ['fan', 'v3.1'], ['fan', 'v4.0'], ['fan', 'v4.1']];
   for (const [set, v] of goldenSets) {
     const version = `${set}-${v}`;
     const dir = path.join(out, `golden-${version}`);

@@ -344,7 +344,7 @@ TEST(ProtoGolden, FanDiskEncodesToTheCurrentVersionsGoldenBytes) { check_golden(
 // Every version's golden files decode to the grid with its +z normals (2.0 codes normals
 // differently from 1.0, 3.0 predicts attribute rows through the chart).
 TEST(ProtoGolden, EveryVersionsGoldenFilesDecodeToTheGrid) {
-  for (const std::string version : {"v1.0", "v2.0", "v3.0", "v3.1", "v4.0"}) {
+  for (const std::string version : {"v1.0", "v2.0", "v3.0", "v3.1", "v4.0", "v4.1"}) {
     SCOPED_TRACE(version);
     std::vector<uint8_t> base = read_bytes(golden_name(0, version));
     ASSERT_FALSE(base.empty()) << golden_name(0, version);
@@ -604,7 +604,8 @@ namespace {
 
 // Texture previews (FORMAT.md "previews"): one per image larger than the preview size, listed
 // in the manifest with what a client needs before fetching it; the geometry is the same bytes
-// with or without them; a reader refuses entries that point anywhere else.
+// with or without them; a reader refuses entries that point anywhere else. Every file the
+// manifest names has its content hash (4.1: the images and previews too).
 TEST(Proto, ManifestListsATexturePreviewPerLargeImage) {
   auto a = core::import_file(test::data_dir() + "/models/painted_wooden_stool/painted_wooden_stool_1k.gltf");
   ASSERT_TRUE(a.is_ok()) << a.status().to_string();
@@ -653,6 +654,29 @@ TEST(Proto, ManifestListsATexturePreviewPerLargeImage) {
   refused("negative bytes", [](nlohmann::json& p) { p[0]["bytes"] = -1; });
   refused("not an array", [](nlohmann::json& p) { p = nlohmann::json::object(); });
   refused("not an object", [](nlohmann::json& p) { p[0] = 3; });
+  refused("a hash a URL cannot carry", [](nlohmann::json& p) { p[0]["hash"] = "0123456789abcde&"; });
+  // 4.1: every file the manifest names carries its content hash, which clients put into its URL
+  auto hash_of = [](const std::vector<uint8_t>& b) { return proto::content_hash(b.data(), b.size()); };
+  EXPECT_EQ(enc->manifest["base"]["hash"].get<std::string>(), hash_of(enc->base));
+  for (size_t k = 0; k < enc->batches.size(); ++k)
+    EXPECT_EQ(enc->manifest["batches"][k]["hash"].get<std::string>(), hash_of(enc->batches[k])) << k;
+  for (size_t k = 0; k < a->images.size(); ++k)
+    EXPECT_EQ(enc->manifest["gltf"]["images"][k]["hash"].get<std::string>(), hash_of(a->images[k].bytes)) << k;
+  for (size_t k = 0; k < previews.size(); ++k) EXPECT_EQ(previews[k]["hash"].get<std::string>(), hash_of(enc->previews[k].bytes)) << k;
+  // FNV-1a 64 from the basis 1469598103934665603 (FORMAT.md section 5), computed apart
+  EXPECT_EQ(proto::content_hash("a", 1), "44bd8ad473cd9906");
+  for (const char* bad : {"", "0123456789ABCDEF", "0123456789abcde", "0123456789abcdef0", "../../etc/passwd"}) {
+    nlohmann::json m = enc->manifest;
+    m["batches"][0]["hash"] = bad;
+    EXPECT_EQ(proto::validate_manifest(m).code(), StatusCode::kCorrupt) << bad;
+    m = enc->manifest;
+    m["gltf"]["images"][0]["hash"] = bad;
+    EXPECT_EQ(proto::validate_manifest(m).code(), StatusCode::kCorrupt) << bad;
+  }
+  nlohmann::json older = enc->manifest;  // 4.0 manifests name no image hashes: still read
+  for (auto& im : older["gltf"]["images"]) im.erase("hash");
+  for (auto& p : older["previews"]) p.erase("hash");
+  EXPECT_TRUE(proto::validate_manifest(older).is_ok());
 }
 
 }  // namespace

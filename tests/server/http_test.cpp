@@ -148,7 +148,7 @@ void check_model(httplib::Client& c, const std::string& id, const core::Asset& o
 
   auto base = c.Get(("/v1/models/" + id + "/base").c_str());
   ASSERT_TRUE(base && base->status == 200);
-  EXPECT_EQ(base->get_header_value("Cache-Control"), "public, max-age=31536000, immutable");
+  EXPECT_EQ(base->get_header_value("Cache-Control"), "no-cache");  // immutable only under ?h= (AUrlIsImmutable...)
   auto state = proto::decode_base(reinterpret_cast<const uint8_t*>(base->body.data()), base->body.size());
   ASSERT_TRUE(state.is_ok()) << state.status().to_string();
   std::string all_batches;
@@ -448,7 +448,7 @@ TEST(Http, EtagsRangesAndCacheHeaders) {
   auto r = c.Get(url.c_str());
   ASSERT_TRUE(r && r->status == 200);
   std::string etag = r->get_header_value("ETag");
-  ASSERT_EQ(etag.size(), 34u) << etag;  // a quoted 32-hex-character hash
+  ASSERT_EQ(etag.size(), 18u) << etag;  // the quoted content hash of the manifest (16 hex characters)
   EXPECT_EQ(etag.front(), '"');
   auto not_modified = c.Get(url.c_str(), {{"If-None-Match", etag}});
   ASSERT_TRUE(not_modified);
@@ -524,6 +524,96 @@ TEST(Http, EtagsRangesAndCacheHeaders) {
   json doc = json::parse(api->body);
   EXPECT_EQ(doc["openapi"], "3.0.3");
   EXPECT_TRUE(doc["paths"].contains("/v1/models/{id}/lod.glb"));
+}
+
+// The model id names the model's bytes and build options, not the code that built it: a model
+// deleted and built again by a newer Veneer keeps its URLs with other bytes. So only a URL
+// naming the file's content hash (the manifest's `hash`, as `?h=`) is immutable, and once the
+// file has other bytes that URL is a 404: a cache can never mix the files of two builds.
+TEST(Http, AUrlIsImmutableOnlyWhileItNamesTheFilesHash) {
+  test::TempDir dir;
+  RunningServer srv(options_for(dir));
+  auto c = srv.client();
+  std::string id = upload_and_build(c, *core::export_glb(test::make_grid(16)));
+  ASSERT_FALSE(id.empty());
+  const std::string model = "/v1/models/" + id;
+  const std::string immutable = "public, max-age=31536000, immutable";
+  auto m = c.Get(model.c_str());
+  ASSERT_TRUE(m && m->status == 200);
+  EXPECT_EQ(m->get_header_value("Cache-Control"), "no-cache");  // the manifest is revalidated
+  EXPECT_FALSE(m->get_header_value("ETag").empty());
+  EXPECT_EQ(status_of(c.Get(model.c_str(), {{"If-None-Match", m->get_header_value("ETag")}})), 304);
+  json manifest = json::parse(m->body);
+  struct File {
+    std::string url, hash;
+    size_t bytes;
+  };
+  std::vector<File> files = {{manifest["base"]["url"], manifest["base"]["hash"], manifest["base"]["bytes"]}};
+  for (const json& b : manifest["batches"]) files.push_back({b["url"], b["hash"], b["bytes"]});
+  for (const json& im : manifest["gltf"]["images"]) files.push_back({im["uri"], im["hash"], im["bytes"]});
+  ASSERT_GE(files.size(), 3u);
+  EXPECT_GE(manifest["gltf"]["images"].size(), 1u);
+  for (const File& f : files) {
+    auto hashed = c.Get((model + "/" + f.url + "?h=" + f.hash).c_str());
+    ASSERT_TRUE(hashed) << f.url;
+    ASSERT_EQ(hashed->status, 200) << f.url << " " << hashed->body;
+    EXPECT_EQ(hashed->body.size(), f.bytes) << f.url;
+    EXPECT_EQ(proto::content_hash(hashed->body.data(), hashed->body.size()), f.hash) << f.url;
+    EXPECT_EQ(hashed->get_header_value("Cache-Control"), immutable) << f.url;
+    EXPECT_EQ(hashed->get_header_value("ETag"), "\"" + f.hash + "\"") << f.url;
+    auto again = c.Get((model + "/" + f.url + "?h=" + f.hash).c_str(), {{"If-None-Match", "\"" + f.hash + "\""}});
+    ASSERT_TRUE(again);
+    EXPECT_EQ(again->status, 304) << f.url;
+    EXPECT_EQ(again->get_header_value("Cache-Control"), immutable) << f.url;
+    auto plain = c.Get((model + "/" + f.url).c_str());
+    ASSERT_TRUE(plain && plain->status == 200) << f.url;
+    EXPECT_EQ(plain->get_header_value("Cache-Control"), "no-cache") << f.url;
+    EXPECT_TRUE(plain->body == hashed->body) << f.url;
+  }
+  // a hash that is not the file's: 404, not stored by caches; not a hash at all: 400
+  auto other = c.Get((model + "/base?h=0123456789abcdef").c_str());
+  ASSERT_TRUE(other);
+  EXPECT_EQ(other->status, 404);
+  EXPECT_EQ(error_code(other), "not_found");
+  EXPECT_EQ(other->get_header_value("Cache-Control"), "no-store");
+  EXPECT_NE(other->body.find("fetch the manifest again"), std::string::npos) << other->body;
+  for (const char* bad : {"XYZ", "0123456789ABCDEF", "0123456789abcde", "", "0123456789abcdef0"}) {
+    auto r = c.Get((model + "/base?h=" + bad).c_str());
+    ASSERT_TRUE(r) << bad;
+    EXPECT_EQ(r->status, 400) << bad;
+  }
+  // what depends on the builder and has no hash to name is revalidated
+  auto info = c.Get((model + "/info").c_str());
+  ASSERT_TRUE(info && info->status == 200);
+  EXPECT_EQ(info->get_header_value("Cache-Control"), "no-cache");
+  auto lod = c.Get((model + "/lod.glb?level=base").c_str());
+  ASSERT_TRUE(lod && lod->status == 200);
+  EXPECT_EQ(lod->get_header_value("Cache-Control"), "no-cache");
+  auto cached_lod = c.Get((model + "/lod.glb?level=base").c_str());  // from the store's copy: the same ETag
+  ASSERT_TRUE(cached_lod && cached_lod->status == 200);
+  EXPECT_EQ(cached_lod->get_header_value("ETag"), lod->get_header_value("ETag"));
+  auto stream = c.Get((model + "/stream").c_str());
+  ASSERT_TRUE(stream && stream->status == 200);
+  EXPECT_EQ(stream->get_header_value("Cache-Control"), "no-cache");
+
+  // a newer build writes other bytes under the same id: the old hash no longer answers
+  const std::string batch0 = dir.path + "/store/models/" + id + "/batch-00000.vns";  // Store::path
+  ASSERT_TRUE(fs::exists(batch0));
+  std::string rebuilt = files[1].url == "batches/0" ? c.Get((model + "/batches/1").c_str())->body : "";
+  ASSERT_FALSE(rebuilt.empty());
+  rebuilt += "x";  // other bytes, other size
+  std::ofstream(batch0, std::ios::binary | std::ios::trunc) << rebuilt;
+  auto stale = c.Get((model + "/" + files[1].url + "?h=" + files[1].hash).c_str());
+  ASSERT_TRUE(stale);
+  EXPECT_EQ(stale->status, 404) << "a cache would keep the old build's hash for the new bytes";
+  auto fresh = c.Get((model + "/batches/0").c_str());
+  ASSERT_TRUE(fresh && fresh->status == 200);
+  EXPECT_TRUE(fresh->body == rebuilt);
+  const std::string new_hash = proto::content_hash(rebuilt.data(), rebuilt.size());
+  EXPECT_EQ(fresh->get_header_value("ETag"), "\"" + new_hash + "\"");
+  auto by_new = c.Get((model + "/batches/0?h=" + new_hash).c_str());
+  ASSERT_TRUE(by_new && by_new->status == 200);
+  EXPECT_EQ(by_new->get_header_value("Cache-Control"), immutable);
 }
 
 // A chunked upload says no length, and httplib would read it whole, past --max-upload: it is
