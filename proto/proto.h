@@ -195,9 +195,10 @@ Status decode_batch(const uint8_t* data, size_t size, DecodeState& state, const 
 Status validate_manifest(const nlohmann::json& manifest);
 
 // The content hash the manifest gives each file (`hash`: 64-bit FNV-1a from the offset basis
-// 1469598103934665603, 16 lower-case hex characters; the basis every stored manifest used,
-// one digit short of FNV's published one, so it stays). A client fetches `url?h=hash`; the server answers that URL as immutable only
-// while the file it names has that hash (FORMAT.md section 5, "Fetching").
+// 1469598103934665603, 16 lower-case hex characters; the basis every stored manifest used, one
+// digit short of FNV's published one, so it stays). A client fetches `url?h=hash`; the server
+// answers that URL as immutable only while the file it names has that hash (FORMAT.md section
+// 5, "Fetching"). valid_content_hash: the form (16 lower-case hex characters).
 std::string content_hash(const void* data, size_t size);
 bool valid_content_hash(const std::string& h);
 

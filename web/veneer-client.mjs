@@ -997,7 +997,7 @@ const HASH = /^[0-9a-f]{16}$/;
 // newer build has replaced it, so a cache never mixes files of two builds.
 function fileUrl(entry, key, baseUrl) {
   const url = new URL(entry[key], baseUrl);
-  if (entry.hash !== undefined) url.search = `h=${entry.hash}`;
+  if (entry.hash != null) url.search = `h=${entry.hash}`; // absent in images of 4.0 and older manifests
   return url.href;
 }
 function validateManifest(m) {
@@ -1008,7 +1008,7 @@ function validateManifest(m) {
   if (typeof m.id !== 'string') bad('id');
   if (!Number.isFinite(m.diagonal)) bad('diagonal');
   const b = m.base;
-  const hashOk = (x, required) => (x.hash === undefined ? !required : typeof x.hash === 'string' && HASH.test(x.hash));
+  const hashOk = (x, required) => (x.hash == null ? !required : typeof x.hash === 'string' && HASH.test(x.hash));
   if (!b || !SAFE_URL.test(b.url) || b.url.includes('..') || !isUint(b.bytes) || !isUint(b.faces) || !isUint(b.wedges) ||
     !hashOk(b, true)) bad('base');
   if (!Array.isArray(m.batches)) bad('batches');
