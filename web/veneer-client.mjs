@@ -34,9 +34,12 @@ const ESCAPE = 63;
 const BLOCK = 6; // dirty tracking granularity: 64 elements
 
 export class VeneerError extends Error {
-  constructor(message) {
+  // stale: a file of the manifest has been replaced by a newer build of the model (a hashed URL
+  // answered 404, FORMAT.md section 5 "Fetching"): load the model again
+  constructor(message, { stale = false } = {}) {
     super(message);
     this.name = 'VeneerError';
+    this.stale = stale;
   }
 }
 const corrupt = (m) => new VeneerError(m);
@@ -1233,7 +1236,8 @@ export class VeneerModel extends EventTarget {
   async _get(url, what) {
     const res = await this.fetch(url);
     if (res.status === 404 && /[?&]h=/.test(url))
-      throw new VeneerError(`${what}: the model was built again since its manifest was read (HTTP 404 for ${url}); load it again`);
+      throw new VeneerError(`${what}: the model was built again since its manifest was read (HTTP 404 for ${url}); load it again`,
+        { stale: true });
     if (!res.ok) throw new VeneerError(`${what}: HTTP ${res.status} from ${url}`);
     return res;
   }

@@ -180,14 +180,27 @@ class View {
     this.camera.updateProjectionMatrix();
   }
 
-  async open(id) {
+  // Opens model `id`. A model built again while it is open (its files' hashes no longer answer,
+  // error.stale) is opened afresh, once per open.
+  async open(id, reopened = false) {
     this.close();
     this.state = 'loading';
     this.timing = { start: performance.now() };
     const model = new VeneerModel(`/v1/models/${id}`, { errorPixels: Number($('budget').value) || 1 });
     this.model = model;
-    model.addEventListener('error', (e) => showError(e.detail.error));
-    await model.load();
+    const reopen = (e) => {
+      if (!e.stale || reopened || this.model !== model) return false;
+      this.reopens = (this.reopens || 0) + 1;
+      this.open(id, true).catch((err) => { showError(err); this.state = 'failed'; });
+      return true;
+    };
+    model.addEventListener('error', (e) => { if (!reopen(e.detail.error)) showError(e.detail.error); });
+    try {
+      await model.load();
+    } catch (e) {
+      if (reopen(e)) return;
+      throw e;
+    }
     if (this.model !== model) return;
     $('title').textContent = modelLabel(model.manifest, id);
     $('title').title = id;

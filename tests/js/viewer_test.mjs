@@ -4,6 +4,7 @@
 //  - VeneerModel.hash() equals the C++ reference's (lod_hash) at the base, a middle level and
 //    the full level, refining and coarsening;
 //  - corrupt batches are refused with an Error;
+//  - a model built again while open (its hashed base answers 404) is opened afresh;
 //  - every format version's golden files (tests/data/golden) decode to the C++ reference's buffers;
 //  - a screenshot at the full level matches the original GLB (GLTFLoader, lod.glb?level=full)
 //    under the same camera within a small RMS, and the base-level screenshot differs more.
@@ -313,6 +314,39 @@ try {
       return { splits: m.applied, px: m.errorPixels(v.camera, v.renderer.domElement.height), total: m.totalSplits }; });
     console.log(`${name}: auto (2 px): ${far.splits} splits at ${far.px.toFixed(2)} px; closer: ${near.splits} / ${near.total} splits at ${near.px.toFixed(2)} px`);
     if (!(near.splits > far.splits || near.splits === near.total)) fail(`${name}: auto mode did not refine when the camera came closer`);
+  }
+
+  // ---- a model built again while it is open: its hashed base answers 404 once (as after a
+  // delete and a new upload under a newer Veneer); the viewer opens it afresh and shows it
+  {
+    const e = entries[0];
+    let refused = 0, manifests = 0;
+    const pattern = `**/v1/models/${e.id}**`;
+    const handler = (route) => {
+      const u = new URL(route.request().url());
+      if (u.pathname === `/v1/models/${e.id}/base` && u.searchParams.has('h') && refused === 0) {
+        refused++;
+        return route.fulfill({ status: 404, contentType: 'application/json', body: '{"code": "not_found", "message": "rebuilt"}' });
+      }
+      if (u.pathname === `/v1/models/${e.id}`) manifests++;
+      return route.continue();
+    };
+    await page.route(pattern, handler);
+    const errorsBefore = errors.length;
+    await page.goto(`${server.base}/?auto=0&visit=rebuilt#/model/${e.id}`);
+    await page.waitForFunction(() => window.viewer.view && ['base', 'failed'].includes(window.viewer.view.state), null, { timeout: 120000 });
+    const st = await page.evaluate(() => ({ state: window.viewer.view.state, reopens: window.viewer.view.reopens || 0,
+      error: document.getElementById('error').style.display, faces: window.viewer.model && window.viewer.model.F }));
+    await page.unroute(pattern, handler);
+    // the refused request is the one console error this visit may log
+    const logged = errors.splice(errorsBefore);
+    const others = logged.filter((m) => !/status of 404/.test(m));
+    errors.push(...others);
+    if (logged.length - others.length > 1) fail(`rebuilt while open: ${logged.length - others.length} requests refused`);
+    console.log(`rebuilt while open: base refused ${refused}x, manifest fetched ${manifests}x, reopened ${st.reopens}x, ` +
+      `state ${st.state}, ${st.faces} faces, error shown: ${st.error === 'block'}`);
+    if (st.state !== 'base' || st.reopens !== 1 || refused !== 1 || manifests !== 2 || st.error === 'block')
+      fail(`a model built again while open is not opened afresh: ${JSON.stringify(st)}`);
   }
 
   // ---- every format version's golden files (tests/data/golden): the browser client reads the
