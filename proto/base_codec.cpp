@@ -168,6 +168,39 @@ Result<std::vector<uint8_t>> encode_base(const core::ProgressiveMesh& pm, const 
   return std::move(w.bytes);
 }
 
+// Draco sizes its buffers by the counts at the start of its block before it reads what they
+// count (a few bytes can ask for gigabytes), so the block is checked to be what encode() writes
+// (FORMAT.md section 3): "DRACO", bitstream 2.2 or a later 2.x, a triangle mesh, the sequential
+// method, no flags (no metadata), then the face and point counts (LEB128 varints), which must
+// be the header's triangle and wedge counts.
+Status check_draco_header(const uint8_t* d, size_t n, uint32_t triangles, uint32_t wedges) {
+  if (n < 13 || std::memcmp(d, "DRACO", 5) != 0) return corrupt("base mesh Draco block has no Draco header");
+  if (d[5] != 2 || d[6] < 2 || d[7] != 1 || d[8] != 0 || d[9] != 0 || d[10] != 0)
+    return corrupt("base mesh Draco block is not a sequentially coded mesh of bitstream 2.2 (version " + std::to_string(d[5]) + "." +
+                   std::to_string(d[6]) + ", type " + std::to_string(d[7]) + ", method " + std::to_string(d[8]) + ")");
+  size_t p = 11;
+  auto varint = [&](uint32_t* v) {
+    uint64_t x = 0;
+    for (int shift = 0; shift <= 28; shift += 7) {
+      if (p >= n) return false;
+      const uint8_t b = d[p++];
+      x |= uint64_t(b & 0x7f) << shift;
+      if (!(b & 0x80)) {
+        if (x > 0xffffffffu) return false;
+        *v = uint32_t(x);
+        return true;
+      }
+    }
+    return false;
+  };
+  uint32_t faces = 0, points = 0;
+  if (!varint(&faces) || !varint(&points)) return corrupt("base mesh Draco block's counts are truncated");
+  if (faces != triangles || points != wedges)
+    return corrupt("base mesh Draco block counts " + std::to_string(faces) + " faces and " + std::to_string(points) +
+                   " points, the header " + std::to_string(triangles) + " and " + std::to_string(wedges));
+  return Status::ok();
+}
+
 Topology topology_from_base(const core::Mesh& m, const Quantization& q, size_t materials, size_t parts) {
   Topology t;
   t.attribute_stride = 2 * m.uv.size() + (m.has_normals() ? 3 : 0) + (m.has_colors() ? 4 : 0);
@@ -239,6 +272,7 @@ Result<DecodeState> decode_base(const uint8_t* data, size_t size, const DecodeLi
   const uint8_t* draco_data = r.here();
   r.skip(draco_bytes);
 
+  VENEER_RETURN_IF_ERROR(check_draco_header(draco_data, draco_bytes, nt, nw));
   draco::DecoderBuffer db;
   db.Init(reinterpret_cast<const char*>(draco_data), draco_bytes);
   draco::Decoder dec;

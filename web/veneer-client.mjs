@@ -298,6 +298,7 @@ function parseBaseHeader(bytes) {
   const dracoBytes = r.u32('base header');
   if (dracoBytes > r.end - r.p) throw corrupt('base mesh Draco block is truncated');
   h.draco = bytes.slice(r.p, r.p + dracoBytes);
+  checkDracoHeader(h.draco, h.F, h.W);
   h.trailer = r.p + dracoBytes;
   h.stride = 2 * h.uvSets + (h.normals ? 3 : 0) + (h.colors ? 4 : 0);
   // grid of each attribute row component
@@ -307,6 +308,31 @@ function parseBaseHeader(bytes) {
   if (q.normal) for (let d = 0; d < 3; d++) { h.rowGrids.push(q.normal); h.rowDims.push(d); }
   if (q.color) for (let d = 0; d < 4; d++) { h.rowGrids.push(q.color); h.rowDims.push(d); }
   return h;
+}
+
+// Draco sizes its buffers by the counts at the start of its block before it reads what they
+// count, so the block must be what the encoder writes (FORMAT.md section 3, as
+// proto::decode_base checks): "DRACO", bitstream 2.2 or a later 2.x, a triangle mesh, the
+// sequential method, no flags, then the face and point counts (LEB128) of the base header.
+function checkDracoHeader(d, faces, points) {
+  if (d.length < 13 || String.fromCharCode(...d.subarray(0, 5)) !== 'DRACO') throw corrupt('base mesh Draco block has no Draco header');
+  if (d[5] !== 2 || d[6] < 2 || d[7] !== 1 || d[8] !== 0 || d[9] !== 0 || d[10] !== 0)
+    throw corrupt(`base mesh Draco block is not a sequentially coded mesh of bitstream 2.2 (version ${d[5]}.${d[6]}, type ${d[7]}, method ${d[8]})`);
+  let p = 11;
+  const varint = () => {
+    let x = 0;
+    for (let shift = 0; shift <= 28; shift += 7) {
+      if (p >= d.length) break;
+      const b = d[p++];
+      x += (b & 0x7f) * 2 ** shift;
+      if (!(b & 0x80)) return x <= 0xffffffff ? x : -1;
+    }
+    return -1;
+  };
+  const f = varint(), n = f < 0 ? -1 : varint();
+  if (f < 0 || n < 0) throw corrupt('base mesh Draco block\'s counts are truncated');
+  if (f !== faces || n !== points)
+    throw corrupt(`base mesh Draco block counts ${f} faces and ${n} points, the header ${faces} and ${points}`);
 }
 
 function readRuns(r, n, limit, what) {

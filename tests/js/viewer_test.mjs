@@ -3,7 +3,7 @@
 //  - the model view shows the base, then refines to the full level without console errors;
 //  - VeneerModel.hash() equals the C++ reference's (lod_hash) at the base, a middle level and
 //    the full level, refining and coarsening;
-//  - corrupt batches are refused with an Error;
+//  - corrupt batches, and bases whose Draco block is not the encoder's, are refused with an Error;
 //  - a model built again while open (its hashed base answers 404) is opened afresh;
 //  - every format version's golden files (tests/data/golden) decode to the C++ reference's buffers;
 //  - a screenshot at the full level matches the original GLB (GLTFLoader, lod.glb?level=full)
@@ -202,6 +202,17 @@ try {
         }
       }
       out.push(`VeneerError for ${refused} of 300 batches with flipped payload bytes (${decoded} decoded to other splits)`);
+      // a Draco block that is not what the encoder writes never reaches Draco (which would size
+      // its buffers by the counts it claims): edgebreaker instead of sequential, a count changed
+      const base = new Uint8Array(await (await fetch(`/v1/models/${id}/base`)).arrayBuffer());
+      const at = base.findIndex((_, i) => String.fromCharCode(...base.subarray(i, i + 5)) === 'DRACO');
+      const baseAttempt = (what, change) => {
+        const bytes = base.slice(); change(bytes);
+        try { internal.parseBaseHeader(bytes); out.push(`base, ${what}: accepted`); } catch (e) { out.push(`base, ${what}: ${e.name}: ${e.message}`); }
+      };
+      internal.parseBaseHeader(base);
+      baseAttempt('Draco edgebreaker', (b) => { b[at + 8] = 1; });
+      baseAttempt('Draco face count', (b) => { b[at + 11] ^= 1; });
       m.dispose();
       return out;
     }, e.id);

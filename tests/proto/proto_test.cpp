@@ -511,6 +511,44 @@ TEST(ProtoRejects, AbsurdCountsAllocateNothing) {
   EXPECT_TRUE(s.code() == StatusCode::kTooLarge || s.code() == StatusCode::kCorrupt) << s.to_string();
 }
 
+// Draco sizes its buffers by the counts its block claims before reading what they count: a base
+// whose Draco block is not what encode() writes (a sequential mesh of bitstream 2.2 with the
+// header's face and point counts) is refused before Draco sees it. The fuzzer's find: a block
+// switched to edgebreaker asked for 5.3 GB.
+TEST(ProtoRejects, ADracoBlockIsCheckedBeforeDracoAllocatesForIt) {
+  std::vector<uint8_t> found = read_bytes(test::data_dir() + "/fuzz-regressions/base-draco-edgebreaker-5gb.vnb");
+  ASSERT_FALSE(found.empty());
+  auto r = proto::decode_base(found.data(), found.size());
+  EXPECT_EQ(r.status().code(), StatusCode::kCorrupt) << r.status().to_string();
+  EXPECT_NE(r.status().message().find("sequentially coded mesh"), std::string::npos) << r.status().message();
+
+  Golden g = golden_encoding();
+  const std::vector<uint8_t>& base = g.enc.base;
+  size_t at = 0;
+  while (at + 5 <= base.size() && std::memcmp(base.data() + at, "DRACO", 5) != 0) ++at;
+  ASSERT_LT(at + 13, base.size());
+  ASSERT_TRUE(proto::decode_base(base.data(), base.size()).is_ok());
+  auto refused = [&](const char* what, auto change, const char* message) {
+    std::vector<uint8_t> b = base;
+    change(b);
+    auto d = proto::decode_base(b.data(), b.size());
+    EXPECT_EQ(d.status().code(), StatusCode::kCorrupt) << what;
+    EXPECT_NE(d.status().message().find(message), std::string::npos) << what << ": " << d.status().message();
+  };
+  refused("edgebreaker", [&](std::vector<uint8_t>& b) { b[at + 8] = 1; }, "sequentially coded mesh");
+  refused("a point cloud", [&](std::vector<uint8_t>& b) { b[at + 7] = 0; }, "sequentially coded mesh");
+  refused("metadata", [&](std::vector<uint8_t>& b) { b[at + 10] = 0x80; }, "sequentially coded mesh");
+  refused("bitstream 1.x", [&](std::vector<uint8_t>& b) { b[at + 5] = 1; }, "sequentially coded mesh");
+  refused("no magic", [&](std::vector<uint8_t>& b) { b[at] = 'X'; }, "no Draco header");
+  // the face count as a 5-byte varint of 2^32 - 1 in place of the grid's one byte: 48 GB for Draco
+  refused("4 G faces", [&](std::vector<uint8_t>& b) {
+    const uint8_t huge[] = {0xff, 0xff, 0xff, 0xff, 0x0f};
+    b.erase(b.begin() + long(at + 11));
+    b.insert(b.begin() + long(at + 11), std::begin(huge), std::end(huge));
+  }, "counts");
+  refused("one point more", [&](std::vector<uint8_t>& b) { ++b[at + 12]; }, "counts");
+}
+
 // Random bit flips: every outcome is a Status or a valid mesh, never a crash (run under ASan by
 // scripts/test's sanitizer pass and the fuzzers).
 TEST(ProtoRejects, BitFlippedBatchesNeverCrashAndLeaveValidMeshes) {
