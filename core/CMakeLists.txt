@@ -10,6 +10,7 @@ add_library(veneer_core STATIC
   io/gltf_export.cpp
   io/obj_export.cpp
   io/image_info.cpp
+  io/draco_header.cpp
   io/image_preview.cpp
   decimate.cpp
   texture_contrast.cpp

@@ -8,6 +8,7 @@
 #include <draco/compression/expert_encode.h>
 #include <draco/mesh/mesh.h>
 
+#include "core/io/draco_header.h"
 #include "proto/byte_io.h"
 #include "proto/codec_internal.h"
 
@@ -170,33 +171,15 @@ Result<std::vector<uint8_t>> encode_base(const core::ProgressiveMesh& pm, const 
 
 // Draco sizes its buffers by the counts at the start of its block before it reads what they
 // count (a few bytes can ask for gigabytes), so the block is checked to be what encode() writes
-// (FORMAT.md section 3): "DRACO", bitstream 2.2 or a later 2.x, a triangle mesh, the sequential
-// method, no flags (no metadata), then the face and point counts (LEB128 varints), which must
-// be the header's triangle and wedge counts.
+// (FORMAT.md section 3): a Draco bitstream 2.2 triangle mesh, the sequential method, no
+// metadata, with the header's triangle and wedge counts.
 Status check_draco_header(const uint8_t* d, size_t n, uint32_t triangles, uint32_t wedges) {
-  if (n < 13 || std::memcmp(d, "DRACO", 5) != 0) return corrupt("base mesh Draco block has no Draco header");
-  if (d[5] != 2 || d[6] < 2 || d[7] != 1 || d[8] != 0 || d[9] != 0 || d[10] != 0)
-    return corrupt("base mesh Draco block is not a sequentially coded mesh of bitstream 2.2 (version " + std::to_string(d[5]) + "." +
-                   std::to_string(d[6]) + ", type " + std::to_string(d[7]) + ", method " + std::to_string(d[8]) + ")");
-  size_t p = 11;
-  auto varint = [&](uint32_t* v) {
-    uint64_t x = 0;
-    for (int shift = 0; shift <= 28; shift += 7) {
-      if (p >= n) return false;
-      const uint8_t b = d[p++];
-      x |= uint64_t(b & 0x7f) << shift;
-      if (!(b & 0x80)) {
-        if (x > 0xffffffffu) return false;
-        *v = uint32_t(x);
-        return true;
-      }
-    }
-    return false;
-  };
-  uint32_t faces = 0, points = 0;
-  if (!varint(&faces) || !varint(&points)) return corrupt("base mesh Draco block's counts are truncated");
-  if (faces != triangles || points != wedges)
-    return corrupt("base mesh Draco block counts " + std::to_string(faces) + " faces and " + std::to_string(points) +
+  auto h = core::read_draco_header(d, n);
+  if (!h.is_ok() || h->method != 0)
+    return corrupt("base mesh Draco block is not a sequentially coded mesh of bitstream 2.2" +
+                   (h.is_ok() ? std::string(" (edgebreaker)") : ": " + h.status().message()));
+  if (h->faces != triangles || h->points != wedges)
+    return corrupt("base mesh Draco block counts " + std::to_string(h->faces) + " faces and " + std::to_string(h->points) +
                    " points, the header " + std::to_string(triangles) + " and " + std::to_string(wedges));
   return Status::ok();
 }

@@ -312,11 +312,11 @@ function parseBaseHeader(bytes) {
 
 // Draco sizes its buffers by the counts at the start of its block before it reads what they
 // count, so the block must be what the encoder writes (FORMAT.md section 3, as
-// proto::decode_base checks): "DRACO", bitstream 2.2 or a later 2.x, a triangle mesh, the
+// proto::decode_base checks): "DRACO", bitstream 2.2, a triangle mesh, the
 // sequential method, no flags, then the face and point counts (LEB128) of the base header.
 function checkDracoHeader(d, faces, points) {
   if (d.length < 13 || String.fromCharCode(...d.subarray(0, 5)) !== 'DRACO') throw corrupt('base mesh Draco block has no Draco header');
-  if (d[5] !== 2 || d[6] < 2 || d[7] !== 1 || d[8] !== 0 || d[9] !== 0 || d[10] !== 0)
+  if (d[5] !== 2 || d[6] !== 2 || d[7] !== 1 || d[8] !== 0 || d[9] !== 0 || d[10] !== 0)
     throw corrupt(`base mesh Draco block is not a sequentially coded mesh of bitstream 2.2 (version ${d[5]}.${d[6]}, type ${d[7]}, method ${d[8]})`);
   let p = 11;
   const varint = () => {

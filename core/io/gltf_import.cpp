@@ -12,6 +12,8 @@
 #include <set>
 
 #include <draco/compression/decode.h>
+
+#include "core/io/draco_header.h"
 #include <tiny_gltf.h>
 
 #include "core/io/image_info.h"
@@ -354,6 +356,11 @@ Status decode_draco(const tinygltf::Model& model, const json& ext, uint64_t max_
   if (bvi < 0 || size_t(bvi) >= model.bufferViews.size()) return corrupt(where + ": Draco bufferView does not exist");
   size_t len = model.bufferViews[bvi].byteLength;
   VENEER_RETURN_IF_ERROR(view_of(model, bvi, 0, 1, len, len, where + " Draco data", &v));
+  {  // Draco sizes its buffers by the counts a block claims: bound them before it decodes
+    auto header = read_draco_header(v.data, len);
+    Status st = header.is_ok() ? check_draco_counts(*header, len, max_bytes) : header.status();
+    if (!st.is_ok()) return Status(st.code(), where + ": " + st.message());
+  }
   draco::DecoderBuffer buffer;
   buffer.Init(reinterpret_cast<const char*>(v.data), len);
   draco::Decoder decoder;

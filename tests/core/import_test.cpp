@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "core/io/draco_header.h"
 #include "core/io/export.h"
 #include "core/io/import.h"
 #include "core/mesh_query.h"
@@ -208,6 +209,17 @@ TEST(SharedModels, DracoAndQuantizedDuckMatchThePlainDuck) {
   EXPECT_NEAR(bd.diagonal(), bp.diagonal(), 0.01 * bp.diagonal());
   EXPECT_NEAR(bq.diagonal(), bp.diagonal(), 0.01 * bp.diagonal());
   EXPECT_EQ(draco.images.size(), 1u);
+  {  // its Draco block as read before decoding (core/io/draco_header.h): edgebreaker, the counts
+    std::ifstream in(d + "/glTF-Draco/Duck.bin", std::ios::binary);
+    std::string bin((std::istreambuf_iterator<char>(in)), {});
+    const size_t at = bin.find("DRACO");
+    ASSERT_NE(at, std::string::npos);
+    auto h = core::read_draco_header(reinterpret_cast<const uint8_t*>(bin.data()) + at, bin.size() - at);
+    ASSERT_TRUE(h.is_ok()) << h.status().to_string();
+    EXPECT_EQ(h->method, 1);
+    EXPECT_EQ(h->faces, 4212u);
+    EXPECT_EQ(h->points, 2108u);  // the encoded vertices
+  }
   // the quantized Duck keeps its texture transform, which rescales its integer UVs
   EXPECT_TRUE(quant.materials[0].dump().find("KHR_texture_transform") != std::string::npos);
 }

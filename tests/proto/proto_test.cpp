@@ -539,7 +539,7 @@ TEST(ProtoRejects, ADracoBlockIsCheckedBeforeDracoAllocatesForIt) {
   refused("a point cloud", [&](std::vector<uint8_t>& b) { b[at + 7] = 0; }, "sequentially coded mesh");
   refused("metadata", [&](std::vector<uint8_t>& b) { b[at + 10] = 0x80; }, "sequentially coded mesh");
   refused("bitstream 1.x", [&](std::vector<uint8_t>& b) { b[at + 5] = 1; }, "sequentially coded mesh");
-  refused("no magic", [&](std::vector<uint8_t>& b) { b[at] = 'X'; }, "no Draco header");
+  refused("no magic", [&](std::vector<uint8_t>& b) { b[at] = 'X'; }, "no DRACO header");
   // the face count as a 5-byte varint of 2^32 - 1 in place of the grid's one byte: 48 GB for Draco
   refused("4 G faces", [&](std::vector<uint8_t>& b) {
     const uint8_t huge[] = {0xff, 0xff, 0xff, 0xff, 0x0f};
