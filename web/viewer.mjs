@@ -149,6 +149,7 @@ class View {
     this.controls = new OrbitControls(this.camera, this.canvas);
     this.controls.enableDamping = true;
     this.model = null;
+    this.reopens = 0; // models opened afresh after a rebuild (open)
     this.originals = new Map();
     this.showingOriginal = false;
     this.paused = false;
@@ -190,7 +191,7 @@ class View {
     this.model = model;
     const reopen = (e) => {
       if (!e.stale || reopened || this.model !== model) return false;
-      this.reopens = (this.reopens || 0) + 1;
+      this.reopens++;
       this.open(id, true).catch((err) => { showError(err); this.state = 'failed'; });
       return true;
     };

@@ -12,10 +12,9 @@
 #include <set>
 
 #include <draco/compression/decode.h>
-
-#include "core/io/draco_header.h"
 #include <tiny_gltf.h>
 
+#include "core/io/draco_header.h"
 #include "core/io/image_info.h"
 #include "core/io/import_internal.h"
 
