@@ -169,6 +169,8 @@ Result<std::vector<uint8_t>> encode_base(const core::ProgressiveMesh& pm, const 
   return std::move(w.bytes);
 }
 
+namespace {
+
 // Draco sizes its buffers by the counts at the start of its block before it reads what they
 // count (a few bytes can ask for gigabytes), so the block is checked to be what encode() writes
 // (FORMAT.md section 3): a Draco bitstream 2.2 triangle mesh, the sequential method, no
@@ -183,6 +185,8 @@ Status check_draco_header(const uint8_t* d, size_t n, uint32_t triangles, uint32
                    " points, the header " + std::to_string(triangles) + " and " + std::to_string(wedges));
   return Status::ok();
 }
+
+}  // namespace
 
 Topology topology_from_base(const core::Mesh& m, const Quantization& q, size_t materials, size_t parts) {
   Topology t;

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -162,6 +163,58 @@ TEST(Import, WeldEpsilonMergesNearbyPositions) {
 }
 
 // ---- the shared model set (skipped when absent) -----------------------------------------------
+
+// An upload's import options: no files beside it.
+core::ImportOptions no_upload_files() {
+  core::ImportOptions o;
+  o.allow_external_files = false;
+  return o;
+}
+
+// Draco sizes its buffers by the counts a block claims before reading what they count, so an
+// upload's Draco block is read first (core/io/draco_header.h): counts that its bytes cannot hold,
+// or over the import's memory limit, and versions other than KHR_draco_mesh_compression's 2.2
+// are refused before Draco allocates anything (a 5-byte count asked it for 48 GB).
+TEST(Import, ADracoBlockClaimingMoreThanItsBytesHoldIsRefusedBeforeDecoding) {
+  core::Asset a = test::make_grid(16);
+  core::ExportOptions eo;
+  eo.draco = true;
+  auto glb = core::export_glb(a, eo);
+  ASSERT_TRUE(glb.is_ok()) << glb.status().to_string();
+  size_t at = 0;
+  while (at + 5 <= glb->size() && std::memcmp(glb->data() + at, "DRACO", 5) != 0) ++at;
+  ASSERT_LT(at + 16, glb->size());
+  auto header = core::read_draco_header(glb->data() + at, glb->size() - at);
+  ASSERT_TRUE(header.is_ok()) << header.status().to_string();
+  EXPECT_EQ(header->faces, a.mesh.triangle_count());
+  EXPECT_GT(header->points, 0u);
+  ASSERT_TRUE(core::import_memory(*glb, core::FileFormat::kGlb, no_upload_files()).is_ok());
+  core::ImportOptions small = no_upload_files();
+  small.max_bytes = 1 << 14;  // 512 faces and 289 points at 64 bytes each are over 16 KB
+  EXPECT_EQ(core::import_memory(*glb, core::FileFormat::kGlb, small).status().code(), StatusCode::kTooLarge);
+
+  // the first count (edgebreaker: after the traversal byte) as a 5-byte varint of 2^32 - 1, in
+  // place of its bytes: the block's length is unchanged, its counts are absurd
+  const size_t count_at = at + 11 + (header->method == 1 ? 1 : 0);
+  size_t count_len = 1;
+  while ((*glb)[count_at + count_len - 1] & 0x80) ++count_len;
+  ASSERT_LE(count_len, 2u);
+  std::vector<uint8_t> huge = *glb;
+  const uint8_t big[] = {0xff, 0xff, 0xff, 0xff, 0x0f};
+  std::memcpy(huge.data() + count_at, big, sizeof big);
+  auto r = core::import_memory(huge, core::FileFormat::kGlb, no_upload_files());
+  EXPECT_EQ(r.status().code(), StatusCode::kCorrupt) << r.status().to_string();
+  EXPECT_NE(r.status().message().find("claims"), std::string::npos) << r.status().message();
+
+  std::vector<uint8_t> old = *glb;
+  old[at + 6] = 1;  // bitstream 2.1
+  r = core::import_memory(old, core::FileFormat::kGlb, no_upload_files());
+  EXPECT_EQ(r.status().code(), StatusCode::kUnsupportedFormat) << r.status().to_string();
+  std::vector<uint8_t> meta = *glb;
+  meta[at + 10] = 0x80;  // metadata
+  r = core::import_memory(meta, core::FileFormat::kGlb, no_upload_files());
+  EXPECT_EQ(r.status().code(), StatusCode::kUnsupportedFormat) << r.status().to_string();
+}
 
 class SharedModel : public ::testing::TestWithParam<const char*> {};
 
