@@ -268,7 +268,7 @@ class Decimator {
   // queue 1.0, above any distance that keeps the shape
   double free_cost(Rule rule, uint32_t u, const Stage& st) const {
     if (rule != kFree) return 0;
-    return st.last_resort ? 1.0 : kReshapeCost * std::max(quadric_[u].w, 1e-30) / mean_weight_;
+    return st.last_resort ? 1.0 : kReshapeCost * std::max(quadric_[u].w / mean_weight_, 1e-30);
   }
 
   void classify_vertices(DecimateResult* out);
@@ -468,7 +468,7 @@ double Decimator::free_chord(uint32_t u, uint32_t v) const {
     best = std::min(best, dot(off, off));
   }
   if (best == kInf) best = dot(pu - pv, pu - pv);  // u's only seam edge goes to v: it vanishes
-  return best * inv_diag2_ * std::max(quadric_[u].w, 1e-30) / mean_weight_;
+  return best * inv_diag2_ * std::max(quadric_[u].w / mean_weight_, 1e-30);
 }
 
 Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const Stage& st, double bound,
@@ -497,7 +497,7 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
     V3 vu = pu - v3(mesh_.positions[v]);
     chord = lx > 0 ? dot(cross(vu, vx), cross(vu, vx)) / lx * inv_diag2_ : dot(vu, vu) * inv_diag2_;
     // weighted like E_shape's total: moving the border of large faces costs more pixels
-    if (!opt_.paper) chord *= std::max(quadric_[u].w, 1e-30) / mean_weight_;
+    if (!opt_.paper) chord *= std::max(quadric_[u].w / mean_weight_, 1e-30);
   }
   Quadric q = quadric_[u];
   q += quadric_[v];

@@ -22,8 +22,8 @@ inline double length(V3 a) { return std::sqrt(dot(a, a)); }
 // Scales a to unit length; false (a unchanged) when it has none.
 inline bool normalize(V3& a) {
   const double l = length(a);
-  if (!(l > 1e-30) || !std::isfinite(l)) return false;
-  a = a * (1.0 / l);
+  if (!(l > 0) || !std::isfinite(l)) return false;  // no absolute floor: a model's unit is its own
+  a = l >= 1e-300 ? a * (1.0 / l) : V3{a.x / l, a.y / l, a.z / l};  // (1 / l overflows below)
   return true;
 }
 

@@ -11,6 +11,7 @@
 #include "core/mesh_query.h"
 #include "core/progressive.h"
 #include "core/render/eval.h"
+#include "core/surface_refit.h"
 #include "tests/core/test_paths.h"
 #include "tests/support/mesh_factory.h"
 
@@ -840,6 +841,46 @@ TEST(Decimate, TheRemovedVertexsDistanceToTheNewFacesKeepsTheStoolsSeat) {
   ASSERT_EQ(ea->views.size(), 10u);
   EXPECT_LT(ea->views[8].coverage_difference + ea->views[9].coverage_difference,
             eb->views[8].coverage_difference + eb->views[9].coverage_difference);
+}
+
+
+// A model's unit is its own: the stool in units 2^60 times smaller or larger (exact in floats)
+// decimates, fits and refits to the same triangles, its positions scaled by the same factor and
+// its normals unchanged. (An absolute floor on face areas once made models spanning under about
+// 1e-12 units keep nearly every seam vertex and skip the position fit.)
+TEST(Decimate, TheResultDoesNotDependOnTheModelsUnit) {
+  auto in = core::import_file(test::data_dir() + "/models/painted_wooden_stool/painted_wooden_stool_1k.gltf", {});
+  ASSERT_TRUE(in.is_ok()) << in.status().to_string();
+  auto simplify = [](const Asset& a) {
+    core::DecimateOptions o;
+    o.target_faces = a.mesh.triangle_count() / 5;
+    auto r = core::decimate(a, o);
+    EXPECT_TRUE(r.is_ok()) << r.status().to_string();
+    core::Mesh m = std::move(r->asset.mesh);
+    core::PositionFitStats fs;
+    EXPECT_TRUE(core::fit_positions(m, a.mesh, {}, &fs).is_ok());
+    EXPECT_GT(fs.moves, 0u);
+    EXPECT_TRUE(core::refit_normals(m, a.mesh, {}).is_ok());
+    return m;
+  };
+  const core::Mesh unit = simplify(*in);
+  for (int e : {-60, 60}) {
+    SCOPED_TRACE(e);
+    const float f = std::ldexp(1.0f, e);
+    Asset scaled = *in;
+    for (auto& p : scaled.mesh.positions)
+      for (float& x : p) x *= f;
+    const core::Mesh m = simplify(scaled);
+    EXPECT_EQ(m.triangles, unit.triangles);
+    EXPECT_EQ(m.wedge_position, unit.wedge_position);
+    EXPECT_EQ(m.uv, unit.uv);
+    EXPECT_EQ(m.normal, unit.normal);
+    ASSERT_EQ(m.positions.size(), unit.positions.size());
+    size_t off = 0;
+    for (size_t i = 0; i < m.positions.size(); ++i)
+      for (int k = 0; k < 3; ++k) off += m.positions[i][size_t(k)] != unit.positions[i][size_t(k)] * f;
+    EXPECT_EQ(off, 0u) << "of " << m.positions.size() * 3 << " coordinates";
+  }
 }
 
 }  // namespace
