@@ -50,6 +50,7 @@ Result<Encoded> encode(const core::ProgressiveMesh& pm, const EncodeOptions& o) 
   Encoded enc;
   enc.quantization = choose_quantization(pm, o);
   const Quantization& q = enc.quantization;
+  if (Status s = check_quantization(pm, q); !s.is_ok()) return s;
   enc.quantized = quantize(pm, q);
   core::ProgressiveMesh& qpm = enc.quantized;
   if (Status v = core::verify_splits(qpm); !v.is_ok()) return invalid_input("the progressive mesh is inconsistent: " + v.message());

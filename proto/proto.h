@@ -104,6 +104,11 @@ struct Encoded {
 
 // The grid encode() uses for `pm`.
 Quantization choose_quantization(const core::ProgressiveMesh& pm, const EncodeOptions& options);
+// kInvalidInput when `q` cannot hold `pm`'s positions at the resolution its bits ask for: the
+// range is not finite (positions near the float limit), or the model spans so little (under
+// about 5e-6 units) that the grid's six-decimal origin and range make its step more than twice
+// the asked one. encode() checks this first.
+Status check_quantization(const core::ProgressiveMesh& pm, const Quantization& q);
 // `pm` with every position and attribute snapped to `q`.
 core::ProgressiveMesh quantize(const core::ProgressiveMesh& pm, const Quantization& q);
 

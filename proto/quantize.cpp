@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <string>
@@ -118,17 +119,25 @@ void Quantization::dequantize_row(const int32_t* row, float* out) const {
   for (size_t k = 0, n = row_stride(); k < n; ++k) out[k] = row_grid(k, &d).dequantize(row[k], d);
 }
 
-Quantization choose_quantization(const core::ProgressiveMesh& pm, const EncodeOptions& o) {
-  const core::Mesh& b = pm.base.mesh;
-  const RowLayout l = layout(b);
-  Quantization q;
+namespace {
+
+Extent position_extent(const core::ProgressiveMesh& pm) {
   Extent pos(3);
-  for (const auto& p : b.positions) pos.add(p.data());
+  for (const auto& p : pm.base.mesh.positions) pos.add(p.data());
   for (const auto& s : pm.splits) {
     pos.add(s.vertex_position.data());
     pos.add(s.new_position.data());
   }
-  q.position = pos.grid(o.position_bits);
+  return pos;
+}
+
+}  // namespace
+
+Quantization choose_quantization(const core::ProgressiveMesh& pm, const EncodeOptions& o) {
+  const core::Mesh& b = pm.base.mesh;
+  const RowLayout l = layout(b);
+  Quantization q;
+  q.position = position_extent(pm).grid(o.position_bits);
   const size_t stride = pm.attribute_stride, rows = stride ? pm.attributes.size() / stride : 0;
   for (size_t s = 0; s < b.uv.size(); ++s) {
     Extent e(2);
@@ -149,6 +158,30 @@ Quantization choose_quantization(const core::ProgressiveMesh& pm, const EncodeOp
     q.color.range = 1;
   }
   return q;
+}
+
+Status check_quantization(const core::ProgressiveMesh& pm, const Quantization& q) {
+  const Extent pos = position_extent(pm);
+  float extent = 0;
+  for (int i = 0; i < 3; ++i) extent = std::max(extent, pos.hi[size_t(i)] - pos.lo[size_t(i)]);
+  const Grid& g = q.position;
+  const bool finite = std::isfinite(extent) && std::isfinite(g.range) && std::isfinite(g.origin[0]) &&
+                      std::isfinite(g.origin[1]) && std::isfinite(g.origin[2]);
+  if (!finite)
+    return invalid_input("the positions span more than a 32-bit float holds (the grid's range would be infinite); "
+                         "scale the model down in its source");
+  // the origin and range are kept to six decimals (Draco's option text), which adds 3e-6 to 5e-6
+  // to the range: past twice the extent, the grid's step is more than a bit coarser than asked
+  if (extent > 0 && double(g.range) > 2.0 * double(extent)) {
+    char msg[256];
+    std::snprintf(msg, sizeof msg,
+                  "the positions span %.3g units, too small for the wire format's grid (its origin and range "
+                  "are kept to six decimals, so a model must span at least 5e-06 units); scale the model up "
+                  "in its source",
+                  double(extent));
+    return invalid_input(msg);
+  }
+  return Status::ok();
 }
 
 core::ProgressiveMesh quantize(const core::ProgressiveMesh& pm, const Quantization& q) {

@@ -511,6 +511,44 @@ TEST(ProtoRejects, AbsurdCountsAllocateNothing) {
   EXPECT_TRUE(s.code() == StatusCode::kTooLarge || s.code() == StatusCode::kCorrupt) << s.to_string();
 }
 
+// The grid's origin and range go through Draco's six-decimal option text: a model spanning a few
+// millionths of a unit would come out as one cell, and one spanning more than a float holds as no
+// grid at all. encode() says so instead (it used to put every position of a tiny model in one
+// cell, and to fail on a huge one with "the encoded base does not decode").
+TEST(ProtoRejects, AModelTheGridCannotHoldIsRefusedWithWhatToDo) {
+  auto scaled = [](float f, float shift, float times = 1) {
+    core::Asset a = test::make_grid(8);
+    for (auto& p : a.mesh.positions)
+      for (float& x : p) x = (x - shift) * f * times;
+    return a;
+  };
+  for (float f : {1e-3f, 1e-5f, 1e30f}) {  // these the grid holds, to within its step
+    SCOPED_TRACE(f);
+    const core::Asset a = scaled(f, 0);
+    auto enc = proto::encode(build(a), {});
+    ASSERT_TRUE(enc.is_ok()) << enc.status().to_string();
+    const proto::Grid& g = enc->quantization.position;
+    EXPECT_LE(g.range, 2 * f);
+    auto st = proto::decode_base(enc->base.data(), enc->base.size());
+    ASSERT_TRUE(st.is_ok()) << st.status().to_string();
+    float lo = INFINITY, hi = -INFINITY;
+    for (const auto& p : st->pm.base.mesh.positions) lo = std::min(lo, p[0]), hi = std::max(hi, p[0]);
+    EXPECT_NEAR(hi - lo, f, 2 * g.delta()) << "the base's corners should still span the model";
+  }
+  struct Case {
+    float f, shift, times;
+    const char* says;
+  } cases[] = {{2e-6f, 0, 1, "too small"}, {1e-30f, 0, 1, "too small"}, {3e38f, 0.5f, 2, "more than a 32-bit float"}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.f);
+    auto enc = proto::encode(build(scaled(c.f, c.shift, c.times)), {});
+    ASSERT_FALSE(enc.is_ok());
+    EXPECT_EQ(enc.status().code(), StatusCode::kInvalidInput);
+    EXPECT_NE(enc.status().message().find(c.says), std::string::npos) << enc.status().message();
+    EXPECT_NE(enc.status().message().find("in its source"), std::string::npos) << enc.status().message();
+  }
+}
+
 // Draco sizes its buffers by the counts its block claims before reading what they count: a base
 // whose Draco block is not what encode() writes (a sequential mesh of bitstream 2.2 with the
 // header's face and point counts) is refused before Draco sees it. The fuzzer's find: a block
