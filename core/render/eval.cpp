@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <system_error>
 
@@ -89,6 +90,20 @@ Result<EvalReport> evaluate(const Asset& reference, const Asset& candidate, cons
   }
 
   const std::vector<Camera> cameras = make_views(ref->bounds, options.views, options.width, options.height);
+  for (const Camera& cam : cameras) {
+    // the renderer works in 32-bit floats: past about 1e37 units the cameras stand at infinity
+    // and nothing would be drawn (a score of 0 that says nothing)
+    const bool finite = std::isfinite(cam.eye[0]) && std::isfinite(cam.eye[1]) && std::isfinite(cam.eye[2]) &&
+                        std::isfinite(float(cam.far_plane));
+    if (!finite) {
+      char msg[200];
+      std::snprintf(msg, sizeof msg,
+                    "the reference spans %.3g units, too far for the renderer's 32-bit cameras (about 1e37 "
+                    "units at most); scale both models down by the same factor",
+                    ref->bounds.diagonal());
+      return invalid_input(msg);
+    }
+  }
   for (size_t v = 0; v < cameras.size(); ++v) {
     for (RenderMode mode : options.modes) {
       ViewScore score;

@@ -241,6 +241,38 @@ TEST(RenderTest, ModelMovedByOneDiagonalChangesSilhouette) {
   }
 }
 
+// A model's unit is its own: the scene and a moved copy, in units 2^100 times smaller or 2^90
+// times larger (exact in floats), score as they do in metres. Past what 32-bit cameras can stand
+// back from, eval says so instead of drawing nothing and scoring 0.
+TEST(RenderTest, TheScoreDoesNotDependOnTheModelsUnit) {
+  Asset a = make_scene();
+  Asset b = a;
+  const float d = float(bounding_box(a.mesh).diagonal());
+  for (Vec3& p : b.mesh.positions) p[0] += 0.1f * d;
+  auto scaled = [](Asset x, int e) {
+    for (Vec3& p : x.mesh.positions)
+      for (float& c : p) c = std::ldexp(c, e);
+    return x;
+  };
+  Result<EvalReport> unit = evaluate(a, b, small_options());
+  ASSERT_TRUE(unit.is_ok()) << unit.status().to_string();
+  ASSERT_GT(unit->summary[0].mean_rms, 1.0);
+  for (int e : {-100, 90}) {
+    SCOPED_TRACE(e);
+    Result<EvalReport> r = evaluate(scaled(a, e), scaled(b, e), small_options());
+    ASSERT_TRUE(r.is_ok()) << r.status().to_string();
+    ASSERT_EQ(r->summary.size(), unit->summary.size());
+    for (size_t i = 0; i < r->summary.size(); ++i) {
+      EXPECT_NEAR(r->summary[i].mean_rms, unit->summary[i].mean_rms, 1e-3 * unit->summary[i].mean_rms);
+      EXPECT_NEAR(r->summary[i].mean_coverage_difference, unit->summary[i].mean_coverage_difference, 1e-4);
+    }
+  }
+  Result<EvalReport> far = evaluate(scaled(a, 126), scaled(b, 126), small_options());
+  ASSERT_FALSE(far.is_ok());
+  EXPECT_EQ(far.status().code(), StatusCode::kInvalidInput);
+  EXPECT_NE(far.status().message().find("scale both models down"), std::string::npos) << far.status().message();
+}
+
 TEST(RenderTest, UvOriginIsTheTopLeftOfTheImage) {
   // a camera-facing quad with uv (0,0) at its top-left corner and a texture whose top half is
   // red and bottom half blue: the top of the render must be red
