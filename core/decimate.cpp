@@ -242,6 +242,10 @@ class Decimator {
   uint32_t wedge_at(uint32_t t, uint32_t p) const { return mesh_.triangles[t][corner_of(t, p)]; }
   void edge_faces(uint32_t a, uint32_t b, uint32_t* f, int* n) const {
     *n = 0;
+    // read from b's side when a has more triangles and many (a hub of high valence; below that
+    // the order of the faces found stays a's, which paper mode's sums depend on)
+    const Tris ta = tris(a), tb = tris(b);
+    if (ta.size() > opt_.high_valence && tb.size() < ta.size()) std::swap(a, b);
     for (uint32_t t : tris(a)) {
       const Corners& c = tpos_[t];
       if (c[0] == b || c[1] == b || c[2] == b) {
@@ -261,6 +265,17 @@ class Decimator {
   // edge_on_seam's test on the n faces f of edge (a, b) (at most 3 stored)
   bool faces_make_seam(uint32_t a, uint32_t b, const uint32_t* f, int n) const;
   int seam_neighbours(uint32_t v, uint32_t* out, int max) const;
+  // seam_neighbours()'s scratch for vertices of high valence: per position, the serial of the
+  // last call that met it and its group there
+  mutable std::vector<uint32_t> near_stamp_, near_slot_;
+  mutable uint32_t near_serial_ = 0;
+  // ...and its last answer for such a vertex, while no collapse or dropped part has changed the
+  // mesh (re-scoring the k edges of a vertex of valence k asks k times)
+  mutable uint32_t near_cached_ = kNone;
+  mutable uint64_t near_cached_serial_ = 0;
+  mutable int near_cached_n_ = 0;
+  mutable uint32_t near_cached_out_[16];
+  uint64_t topology_serial_ = 1;  // advanced by every change of the triangles or vertex kinds
   void face_plane(uint32_t t, V3* n, double* d, double* area) const;
   Quadric current_quadric(uint32_t v) const;
   // what a kFree collapse adds to its distance: in the shared queue kReshapeCost times the
@@ -404,29 +419,63 @@ int Decimator::seam_neighbours(uint32_t v, uint32_t* out, int max) const {
     uint32_t f[3];  // the first three
   };
   const Tris ts = tris(v);
+  const bool high = ts.size() > opt_.high_valence;
+  if (high && v == near_cached_ && near_cached_serial_ == topology_serial_ && max <= 16) {
+    for (int i = 0; i < std::min(near_cached_n_, max); ++i) out[i] = near_cached_out_[i];
+    return near_cached_n_;
+  }
   Near local[64];
-  std::vector<Near> heap;  // a vertex of very high valence
-  if (2 * ts.size() > 64) heap.resize(2 * ts.size());
-  Near* near = heap.empty() ? local : heap.data();
+  std::vector<Near> heap;  // more than 32 triangles
   int nc = 0;
-  for (uint32_t t : ts) {
-    int k = corner_of(t, v);
-    for (int j = 1; j <= 2; ++j) {
-      uint32_t w = tpos_[t][(k + j) % 3];
-      if (kind_[w] == kInterior) continue;
-      int i = 0;
-      while (i < nc && near[i].w != w) ++i;
-      if (i == nc) near[nc++] = {w, 0, {}};
-      if (near[i].n < 3) near[i].f[near[i].n] = t;
-      ++near[i].n;
+  Near* near = local;
+  if (!high) {
+    if (2 * ts.size() > 64) heap.resize(2 * ts.size()), near = heap.data();
+    for (uint32_t t : ts) {
+      int k = corner_of(t, v);
+      for (int j = 1; j <= 2; ++j) {
+        uint32_t w = tpos_[t][(k + j) % 3];
+        if (kind_[w] == kInterior) continue;
+        int i = 0;
+        while (i < nc && near[i].w != w) ++i;
+        if (i == nc) near[nc++] = {w, 0, {}};
+        if (near[i].n < 3) near[i].f[near[i].n] = t;
+        ++near[i].n;
+      }
     }
+  } else {
+    // the same groups, in the same order, found through a slot per position instead of a search
+    // per corner, which made a vertex of valence k cost k^2 per call (a 5,000-triangle fan took a
+    // minute once its hub had collapsed onto the rim); the slots are made the first time a vertex
+    // of such valence is met, so most meshes never pay their memory
+    if (near_stamp_.size() != kind_.size()) near_stamp_.assign(kind_.size(), 0), near_slot_.assign(kind_.size(), 0);
+    if (++near_serial_ == 0) std::fill(near_stamp_.begin(), near_stamp_.end(), 0), near_serial_ = 1;
+    heap.reserve(2 * ts.size());
+    for (uint32_t t : ts) {
+      int k = corner_of(t, v);
+      for (int j = 1; j <= 2; ++j) {
+        uint32_t w = tpos_[t][(k + j) % 3];
+        if (kind_[w] == kInterior) continue;
+        if (near_stamp_[w] != near_serial_) {
+          near_stamp_[w] = near_serial_;
+          near_slot_[w] = uint32_t(heap.size());
+          heap.push_back({w, 0, {}});
+        }
+        Near& g = heap[near_slot_[w]];
+        if (g.n < 3) g.f[g.n] = t;
+        ++g.n;
+      }
+    }
+    near = heap.data();
+    nc = int(heap.size());
   }
   int n = 0;
   for (int i = 0; i < nc; ++i) {
     if (!faces_make_seam(v, near[i].w, near[i].f, near[i].n)) continue;
     if (n < max) out[n] = near[i].w;
+    if (high && n < 16) near_cached_out_[n] = near[i].w;
     ++n;
   }
+  if (high) near_cached_ = v, near_cached_serial_ = topology_serial_, near_cached_n_ = n;
   return n;
 }
 
@@ -908,6 +957,7 @@ int Decimator::relaxation_of(const Candidate& c, size_t pass) const {
 }
 
 void Decimator::perform(const Candidate& c, int stage) {
+  ++topology_serial_;
   const uint32_t u = c.removed, v = c.kept;
   DecimateResult& r = *out_;
   Collapse rec{};
@@ -1001,6 +1051,7 @@ void Decimator::perform(const Candidate& c, int stage) {
   for (int i = 0; i < nef; ++i) remove_tri(apex[i], ef[i]);
   kind_[u] = kLocked;
   if (c.rule == kFree && kind_[v] == kInterior) kind_[v] = kSeam;  // v now carries u's seam
+  ++topology_serial_;
 
   if (opt_.paper) {
     // memoryless: the quadrics of v and its ring come from the current faces
@@ -1121,6 +1172,7 @@ void Decimator::drop_next_part() {
   size_t live = 0;
   for (uint32_t i = d.first; i < d.first + d.count; ++i) live += alive(drop_tris_[i]);
   if (live == 0 || faces_ < live + std::max<size_t>(opt_.target_faces, 1)) return;
+  ++topology_serial_;
   for (uint32_t i = d.first; i < d.first + d.count; ++i) {
     const uint32_t t = drop_tris_[i];
     if (!alive(t)) continue;
@@ -1234,6 +1286,7 @@ void Decimator::push_all(const Stage& st) {
 void Decimator::classify_vertices(DecimateResult* out) {
   const uint32_t np = uint32_t(vt_size_.size());
   kind_.assign(np, kInterior);
+  ++topology_serial_;
   struct Side {
     uint32_t q, count, t0, t1;
     bool forward0, forward1;  // the triangle runs from the lower position to the higher one

@@ -175,6 +175,12 @@ struct DecimateOptions {
   // needs; build_progressive() sets it. Without it decimate() holds no undo log: about a third
   // less peak heap (473 -> 315 bytes per input vertex on the bench's 293K-face input).
   bool keep_log = false;
+  // A vertex with more triangles than this finds its seam edges through a slot per position,
+  // and keeps the answer until the mesh changes (a search per corner costs valence^2 per
+  // lookup, and re-scoring a vertex's edges asks once per edge: a 20,000-triangle fan took
+  // minutes); an edge's faces are then read from its end with fewer triangles. The result does
+  // not depend on it: tests set it to 0 and to SIZE_MAX to hold both ways of looking to that.
+  size_t high_valence = 32;
   // Called now and then with the fraction done (0..1); return false to cancel.
   std::function<bool(double)> progress;
 };

@@ -196,6 +196,29 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 // (renormalised) and the colour interpolated. Across a seam the two triangles name different
 // wedge pairs, so the midpoint gets two wedges and the seam stays a seam. Material and part are
 // inherited. Deterministic: new ids follow the triangle order.
+// A round tabletop: a flat disk of n triangles around one centre vertex, planar UVs (one chart,
+// the rim an open border). The centre has valence n, far above any shared model's.
+core::Asset tabletop(int n) {
+  core::Asset a;
+  core::Mesh& m = a.mesh;
+  m.uv.resize(1);
+  auto add = [&](double x, double y) {
+    m.positions.push_back({float(x), float(y), 0.f});
+    m.wedge_position.push_back(uint32_t(m.positions.size() - 1));
+    m.uv[0].push_back({float(0.5 + 0.5 * x), float(0.5 - 0.5 * y)});
+  };
+  add(0, 0);
+  for (int i = 0; i < n; ++i) add(std::cos(2 * M_PI * i / n), std::sin(2 * M_PI * i / n));
+  for (int i = 0; i < n; ++i) {
+    m.triangles.push_back({0, uint32_t(1 + i), uint32_t(1 + (i + 1) % n)});
+    m.triangle_material.push_back(0);
+    m.triangle_part.push_back(0);
+  }
+  a.materials = nlohmann::json::array({{{"name", "top"}}});
+  a.parts.push_back(core::Part{"tabletop", 0, 0, 0, nullptr});
+  return a;
+}
+
 core::Mesh subdivide(const core::Mesh& m) {
   core::Mesh out;
   out.positions = m.positions;
@@ -697,6 +720,7 @@ int main(int argc, char** argv) {
       std::printf("  (%s: %d subdivision levels of %s in %.2f s)\n", l.name, l.levels, l.base, seconds_since(ts));
       run_input(l.name, a, {l.ratio});
     }
+    if (wanted("tabletop 20000")) run_input("tabletop 20000", tabletop(20000), {0.1});
   }
   double total_s = seconds_since(t_all);
   std::printf("\ntotal %.1f s\n", total_s);
@@ -736,6 +760,8 @@ int main(int argc, char** argv) {
      << "- **x16 / x256**: 2 / 4 levels of 1-to-4 midpoint subdivision (welded positions, a wedge per endpoint "
         "wedge pair, all attributes interpolated, seams kept) of WickerChair / sofa_03. The x16 ratio 0.2114 is "
         "the paper's bed (341,804 -> 72,253). Flat subdivision: most new vertices are coplanar with their ring.\n"
+     << "- **tabletop 20000**: a flat disk of 20,000 triangles around one centre vertex (valence 20,000, planar "
+        "UVs): the case of a vertex of very high valence.\n"
      << "- **v/m** = Veneer s / meshopt s; **o/v** = OpenMesh s / Veneer s.\n\n"
      << "| input | faces in | positions | ratio | target | Veneer out | Veneer s | Veneer tri/s | Veneer B/vert | Veneer B/vert (copy) "
         "| fit s | refit s | fit+refit B/vert "

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -843,6 +844,103 @@ TEST(Decimate, TheRemovedVertexsDistanceToTheNewFacesKeepsTheStoolsSeat) {
             eb->views[8].coverage_difference + eb->views[9].coverage_difference);
 }
 
+
+// A vertex of high valence finds its seam edges another way (DecimateOptions::high_valence: a
+// slot per position, and its last answer kept while the mesh is unchanged; a search per corner
+// made a 5,000-triangle fan take a minute). A disk of four rings of 600 segments around one
+// centre, its upper half in one UV chart and its lower half in another, decimated by 90%: the
+// result is the same whichever way every vertex looks (so the kept answers are never stale), and
+// the seam along the x axis, through the centre, and the rim survive.
+TEST(Decimate, AHubOfHighValenceKeepsItsSeamAndRim) {
+  const int n = 600, rings = 4;
+  Asset a;
+  core::Mesh& m = a.mesh;
+  m.uv.resize(1);
+  // per point: its wedge in the upper chart and in the lower one (the same wedge off the axis)
+  struct Point {
+    uint32_t up, low;
+  };
+  auto add_wedge = [&](uint32_t p, bool lower) {
+    const core::Vec3& q = m.positions[p];
+    m.wedge_position.push_back(p);
+    m.uv[0].push_back({0.5f + 0.5f * q[0] + (lower ? 2.f : 0.f), 0.5f + 0.5f * q[1]});
+    return uint32_t(m.wedge_position.size() - 1);
+  };
+  auto add = [&](double x, double y, bool on_axis) {
+    m.positions.push_back({float(x), float(y), 0.f});
+    const uint32_t p = uint32_t(m.positions.size() - 1);
+    if (on_axis) return Point{add_wedge(p, false), add_wedge(p, true)};
+    const uint32_t w = add_wedge(p, y < 0);
+    return Point{w, w};
+  };
+  const Point hub = add(0, 0, true);
+  std::vector<std::vector<Point>> ring(rings + 1);
+  for (int r = 1; r <= rings; ++r)
+    for (int i = 0; i < n; ++i) {
+      const double t = 2 * M_PI * i / n, rad = double(r) / rings;
+      ring[size_t(r)].push_back(add(rad * std::cos(t), rad * std::sin(t), i == 0 || i == n / 2));
+    }
+  auto tri = [&](Point p, Point q, Point s, bool lower) {
+    m.triangles.push_back(lower ? core::Tri{p.low, q.low, s.low} : core::Tri{p.up, q.up, s.up});
+    m.triangle_material.push_back(0);
+    m.triangle_part.push_back(0);
+  };
+  for (int i = 0; i < n; ++i) {
+    const int j = (i + 1) % n;
+    const bool lower = i >= n / 2;
+    tri(hub, ring[1][size_t(i)], ring[1][size_t(j)], lower);
+    for (int r = 1; r < rings; ++r) {
+      const auto &in = ring[size_t(r)], &out = ring[size_t(r + 1)];
+      tri(in[size_t(i)], out[size_t(i)], out[size_t(j)], lower);
+      tri(in[size_t(i)], out[size_t(j)], in[size_t(j)], lower);
+    }
+  }
+  a.materials = nlohmann::json::array({{{"name", "top"}}});
+  a.parts.push_back(core::Part{"top", 0, 0, 0, nullptr});
+  ASSERT_TRUE(core::check_mesh(m).is_ok());
+  const size_t target = m.triangle_count() / 10;
+  const core::DecimateResult r = run(a, target, false);
+  EXPECT_LE(r.faces_out, target);
+  for (size_t high : {size_t(0), std::numeric_limits<size_t>::max()}) {
+    SCOPED_TRACE(high);
+    DecimateOptions o;
+    o.high_valence = high;
+    const core::DecimateResult other = run(a, target, false, o);
+    EXPECT_EQ(other.asset.mesh.triangles, r.asset.mesh.triangles);
+    EXPECT_EQ(other.asset.mesh.positions, r.asset.mesh.positions);
+    EXPECT_EQ(other.asset.mesh.uv, r.asset.mesh.uv);
+    EXPECT_EQ(other.collapses.size(), r.collapses.size());
+  }
+  const core::Mesh& o = r.asset.mesh;
+  size_t border_edges = 0;
+  for (const auto& e : core::mesh_edges(o))
+    if (e.kind == core::EdgeKind::kBorder) {
+      ++border_edges;
+      for (uint32_t p : {e.a, e.b}) {  // the rim stays on the circle
+        const core::Vec3& q = o.positions[p];
+        EXPECT_NEAR(std::hypot(q[0], q[1]), 1.0, 1e-5) << "border vertex " << p;
+      }
+    }
+  EXPECT_GE(border_edges, 3u);
+  size_t spanning = 0, off_half = 0, flipped = 0;
+  for (const core::Tri& t : o.triangles) {
+    const bool lower = o.uv[0][t[0]][0] > 1.5f;
+    double area = 0;
+    for (int k = 0; k < 3; ++k) {
+      const auto& p = o.uv[0][t[size_t(k)]];
+      const auto& q = o.uv[0][t[size_t((k + 1) % 3)]];
+      spanning += (p[0] > 1.5f) != lower;
+      area += double(p[0]) * q[1] - double(q[0]) * p[1];
+      // its chart's half of the disk: the seam stays on the x axis
+      const core::Vec3& pos = o.positions[o.wedge_position[t[size_t(k)]]];
+      off_half += lower ? pos[1] > 1e-6f : pos[1] < -1e-6f;
+    }
+    flipped += !(area > 0);
+  }
+  EXPECT_EQ(spanning, 0u) << "corners of triangles spanning both charts";
+  EXPECT_EQ(off_half, 0u) << "corners off their chart's half of the disk";
+  EXPECT_EQ(flipped, 0u) << "flipped UV triangles";
+}
 
 // A model's unit is its own: the stool in units 2^60 times smaller or larger (exact in floats)
 // decimates, fits and refits to the same triangles, its positions scaled by the same factor and
