@@ -605,6 +605,9 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
 }
 
 Candidate Decimator::evaluate(uint32_t a, uint32_t b, const Stage& st) const {
+  // neither end may move (kRules' last row): no need to find the edge's faces, which for two
+  // non-manifold vertices (the spine of a book of pages) means walking every page
+  if (kind_[a] == kLocked && kind_[b] == kLocked) return Candidate{};
   bool on_seam = edge_on_seam(a, b);
   Rule ab = kRules[kind_[a]][kind_[b]][on_seam], ba = kRules[kind_[b]][kind_[a]][on_seam];
   // the stage's gates; a part with few seams re-shapes them (kFree) in the last queue only
