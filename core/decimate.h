@@ -177,9 +177,10 @@ struct DecimateOptions {
   bool keep_log = false;
   // A vertex with more triangles than this finds its seam edges through a slot per position,
   // and keeps the answer until the mesh changes (a search per corner costs valence^2 per
-  // lookup, and re-scoring a vertex's edges asks once per edge: a 20,000-triangle fan took
-  // minutes); an edge's faces are then read from its end with fewer triangles. The result does
-  // not depend on it: tests set it to 0 and to SIZE_MAX to hold both ways of looking to that.
+  // lookup, and re-scoring a vertex's edges asks once per edge: a flat fan of 10,000 triangles
+  // took nine minutes); an edge's faces are then read from its end with fewer triangles. The
+  // result does not depend on it: a test sets it to 0 and to SIZE_MAX, in both modes, and
+  // compares.
   size_t high_valence = 32;
   // Called now and then with the fraction done (0..1); return false to cancel.
   std::function<bool(double)> progress;

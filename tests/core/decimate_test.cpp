@@ -901,15 +901,18 @@ TEST(Decimate, AHubOfHighValenceKeepsItsSeamAndRim) {
   const size_t target = m.triangle_count() / 10;
   const core::DecimateResult r = run(a, target, false);
   EXPECT_LE(r.faces_out, target);
-  for (size_t high : {size_t(0), std::numeric_limits<size_t>::max()}) {
-    SCOPED_TRACE(high);
-    DecimateOptions o;
-    o.high_valence = high;
-    const core::DecimateResult other = run(a, target, false, o);
-    EXPECT_EQ(other.asset.mesh.triangles, r.asset.mesh.triangles);
-    EXPECT_EQ(other.asset.mesh.positions, r.asset.mesh.positions);
-    EXPECT_EQ(other.asset.mesh.uv, r.asset.mesh.uv);
-    EXPECT_EQ(other.collapses.size(), r.collapses.size());
+  for (bool paper : {false, true}) {
+    const core::DecimateResult reference = paper ? run(a, target, true) : r;
+    for (size_t high : {size_t(0), std::numeric_limits<size_t>::max()}) {
+      SCOPED_TRACE(std::to_string(high) + (paper ? " paper" : ""));
+      DecimateOptions o;
+      o.high_valence = high;
+      const core::DecimateResult other = run(a, target, paper, o);
+      EXPECT_EQ(other.asset.mesh.triangles, reference.asset.mesh.triangles);
+      EXPECT_EQ(other.asset.mesh.positions, reference.asset.mesh.positions);
+      EXPECT_EQ(other.asset.mesh.uv, reference.asset.mesh.uv);
+      EXPECT_EQ(other.collapses.size(), reference.collapses.size());
+    }
   }
   const core::Mesh& o = r.asset.mesh;
   size_t border_edges = 0;
