@@ -182,6 +182,9 @@ int run_simplify(int argc, char** argv) {
                  "                  edge became a sharp one); with --keep-positions uses less memory\n"
                  "  --keep-positions default mode: keep the positions decimation placed, instead of fitting\n"
                  "                  them to the input's surface (chords across curves and bevels)\n"
+                 "  --placement P   default mode: where a collapse of two interior vertices puts the merged\n"
+                 "                  vertex: optimal (default, the quadric optimum) or endpoint (the end with\n"
+                 "                  the smaller error stays: every position is an input position)\n"
                  "  --crease DEG    default mode: corners of one vertex whose input normals differ by more\n"
                  "                  than this get a normal each (default 10)\n"
                  "  --draco         write KHR_draco_mesh_compression\n"
@@ -193,7 +196,7 @@ int run_simplify(int argc, char** argv) {
   }
   for (const auto& u : args.unknown({"paper", "help", "json", "draco", "faces", "ratio", "lambda", "alpha", "epsilon",
                                      "weight", "max-normal-angle", "texture-weight", "normal-weight", "distance-weight", "texture-shape-exponent", "late-reshape", "flat-textures", "texture", "levels", "eval",
-                                     "drop-parts-below", "keep-normals", "keep-positions", "crease"})) {
+                                     "drop-parts-below", "keep-normals", "keep-positions", "crease", "placement"})) {
     std::fprintf(stderr, "veneer simplify: unknown option --%s\n", u.c_str());
     return 2;
   }
@@ -215,8 +218,13 @@ int run_simplify(int argc, char** argv) {
     std::fprintf(stderr, "veneer simplify: --crease is an angle in degrees, in [0,180]\n");
     return 2;
   }
-  if (args.has("paper") && (args.has("crease") || args.has("keep-normals") || args.has("keep-positions"))) {
-    std::fprintf(stderr, "veneer simplify: --crease, --keep-normals and --keep-positions are default-mode options "
+  const std::string placement = args.get_or("placement", "optimal");
+  if (placement != "optimal" && placement != "endpoint") {
+    std::fprintf(stderr, "veneer simplify: --placement takes optimal or endpoint, not '%s'\n", placement.c_str());
+    return 2;
+  }
+  if (args.has("paper") && (args.has("crease") || args.has("keep-normals") || args.has("keep-positions") || args.has("placement"))) {
+    std::fprintf(stderr, "veneer simplify: --crease, --keep-normals, --keep-positions and --placement are default-mode options "
                          "(--paper keeps the positions and normals its collapses give)\n");
     return 2;
   }
@@ -273,6 +281,7 @@ int run_simplify(int argc, char** argv) {
   o.early_reshape = !args.has("late-reshape");
   o.texture_contrast = !args.has("flat-textures");
   o.drop_parts_below = *drop_below;
+  if (placement == "endpoint") o.placement = core::DecimateOptions::Placement::kEndpoint;
   o.weight = weight == "area" ? core::DecimateOptions::Weight::kArea : core::DecimateOptions::Weight::kUniform;
 
   if (!args.has("levels") && same_file(args.positional()[0], args.positional()[1])) {

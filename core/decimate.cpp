@@ -583,6 +583,15 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
       }
     }
   }
+  if (rule == kGeneral && !opt_.paper && opt_.placement == DecimateOptions::Placement::kEndpoint) {
+    // a half-edge collapse: the end with the smaller error stays (v on ties)
+    if (q.eval(pu) < q.eval(pv)) {
+      p = pu;
+      std::swap(c.removed, c.kept);
+    } else {
+      p = pv;
+    }
+  }
   // paper: the weighted mean over the faces around u and v; default: the weighted total (in units
   // of an average vertex's weight), so collapses among small faces cost less than among large
   // ones, as they change fewer pixels

@@ -182,6 +182,17 @@ struct DecimateOptions {
   // result does not depend on it: a test sets it to 0 and to SIZE_MAX, in both modes, and
   // compares.
   size_t high_valence = 32;
+  // Default mode: where a collapse of two interior vertices puts the merged vertex. kOptimal:
+  // the quadric optimum (E_shape's minimum, as the paper does). kEndpoint: the end with the
+  // smaller quadric error stays where it is and keeps its attributes (a half-edge collapse;
+  // every other rule already keeps an endpoint). Every position of every level is then an input
+  // position, and a vertex split moves no vertex: a progressive stream carries one new position
+  // per split instead of two and no attribute update for the vertex that stays, about 17%
+  // fewer batch bytes on the furniture set (85.0 instead of 102.6 bits per split, stream /
+  // single-rate Draco 1.38 instead of 1.64), for a coarser shape at the intermediate levels
+  // (veneer eval's unlit RMS at 10% of the faces: SheenChair 1.35 -> 1.92, sofa_03 5.21 -> 5.53,
+  // painted_wooden_cabinet 19.6 -> 17.9; docs/bench/proto.md). Ignored in paper mode.
+  enum class Placement { kOptimal, kEndpoint } placement = Placement::kOptimal;
   // Called now and then with the fraction done (0..1); return false to cancel.
   std::function<bool(double)> progress;
 };

@@ -20,6 +20,12 @@ bool parse_size(const std::string& s, size_t& out) {
   return true;
 }
 
+bool parse_placement(const std::string& s, bool& endpoint) {
+  if (s == "endpoint") return endpoint = true, true;
+  if (s == "optimal") return endpoint = false, true;
+  return false;
+}
+
 bool parse_bool(const std::string& s, bool& out) {
   if (s == "1" || s == "true") return out = true, true;
   if (s == "0" || s == "false") return out = false, true;
@@ -29,13 +35,16 @@ bool parse_bool(const std::string& s, bool& out) {
 Status check(const BuildOptions& o) {
   if (o.batch_bytes < 1024 || o.batch_bytes > (size_t(16) << 20)) return invalid_input("batch_bytes must be in 1024..16777216");
   if (o.base_faces > (size_t(1) << 30)) return invalid_input("base_faces too large");
+  if (o.paper && o.endpoint) return invalid_input("placement=endpoint is a default-mode option: not with paper");
   return Status::ok();
 }
 
 }  // namespace
 
 std::string BuildOptions::canonical() const {
-  return "v1;base=" + std::to_string(base_faces) + ";paper=" + (paper ? "1" : "0") + ";batch=" + std::to_string(batch_bytes);
+  // the default placement adds nothing, so the ids of models built before the option stay
+  return "v1;base=" + std::to_string(base_faces) + ";paper=" + (paper ? "1" : "0") + ";batch=" + std::to_string(batch_bytes) +
+         (endpoint ? ";placement=endpoint" : "");
 }
 
 Result<BuildOptions> parse_build_options(const std::string& canonical) {
@@ -58,6 +67,7 @@ Result<BuildOptions> parse_build_options(const std::string& canonical) {
     bool ok = k == "base" ? parse_size(v, o.base_faces)
               : k == "paper" ? parse_bool(v, o.paper)
               : k == "batch" ? parse_size(v, o.batch_bytes)
+              : k == "placement" ? parse_placement(v, o.endpoint)
                              : false;
     if (!ok) return invalid_input("bad build option '" + item + "'");
   }
@@ -72,8 +82,9 @@ Result<BuildOptions> build_options_from_query(const std::multimap<std::string, s
     if (k == "base_faces") ok = parse_size(v, o.base_faces);
     else if (k == "paper") ok = parse_bool(v, o.paper);
     else if (k == "batch_bytes") ok = parse_size(v, o.batch_bytes);
+    else if (k == "placement") ok = parse_placement(v, o.endpoint);
     else if (k == "name") continue;  // a file name hint for format detection
-    else return invalid_input("unknown build option '" + k + "' (base_faces, paper, batch_bytes)");
+    else return invalid_input("unknown build option '" + k + "' (base_faces, paper, batch_bytes, placement)");
     if (!ok) return invalid_input("bad value for " + k + ": '" + v.substr(0, 40) + "'");
   }
   VENEER_RETURN_IF_ERROR(check(o));
@@ -152,6 +163,7 @@ Status build_unguarded(Store& store, const std::string& id, const std::function<
   core::ProgressiveOptions po;
   po.base_faces = options->base_faces ? options->base_faces : std::min(n, std::max<size_t>(256, n / 100));
   po.decimate.paper = options->paper;
+  if (options->endpoint) po.decimate.placement = core::DecimateOptions::Placement::kEndpoint;
   po.decimate.progress = [&](double f) { return report(0.05 + 0.8 * f); };
   auto pm = core::build_progressive(*asset, po);
   if (!pm.is_ok()) return fail(pm.status());

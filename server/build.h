@@ -41,12 +41,14 @@ struct BuildOptions {
   size_t base_faces = 0;  // 0: max(256, faces / 100)
   bool paper = false;     // the decimator's paper mode
   size_t batch_bytes = 32 * 1024;
+  bool endpoint = false;  // DecimateOptions::Placement::kEndpoint (fewer bytes, coarser levels)
 
-  // "v1;base=0;paper=0;batch=32768": part of the model id.
+  // "v1;base=0;paper=0;batch=32768", with ";placement=endpoint" when asked: part of the model id.
   std::string canonical() const;
 };
 
-// Parses the canonical string or query-style values ("base_faces", "paper", "batch_bytes");
+// Parses the canonical string or query-style values ("base_faces", "paper", "batch_bytes",
+// "placement" = optimal | endpoint);
 // kInvalidInput on garbage.
 Result<BuildOptions> parse_build_options(const std::string& canonical);
 Result<BuildOptions> build_options_from_query(const std::multimap<std::string, std::string>& params);

@@ -35,7 +35,8 @@ foreach(bad "--faces;4;--drop-parts-below;-1" "--faces;4;--drop-parts-below;x" "
             "--faces;4;--crease;200" "--faces;4;--crease;-1" "--faces;4;--crease;nan" "--faces;4;--paper;--crease;5"
             "--faces;4;--paper;--keep-normals" "--faces;4;--paper;--keep-positions" "--faces;4;--distance-weight;-1"
             "--faces;4;--distance-weight;inf" "--faces;4;--texture-shape-exponent;-1"
-            "--faces;4;--texture-shape-exponent;9" "--faces;4;--texture-shape-exponent;nan")
+            "--faces;4;--texture-shape-exponent;9" "--faces;4;--texture-shape-exponent;nan"
+            "--faces;4;--placement;middle" "--faces;4;--paper;--placement;endpoint")
   execute_process(COMMAND "${VENEER}" simplify "${OUT}/two-tetrahedra.obj" "${OUT}/out.glb" ${bad}
                   RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
   string(STRIP "${err}" err)
@@ -151,9 +152,34 @@ endforeach()
 
 # serve's and build's counts are whole numbers in range
 foreach(bad "serve;--store;${OUT}/store;--port;nan" "serve;--store;${OUT}/store;--queue;1e30"
-            "serve;--store;${OUT}/store;--threads;2.5" "build;${OUT}/two-tetrahedra.obj;--store;${OUT}/store;--base-faces;1e30")
+            "serve;--store;${OUT}/store;--threads;2.5" "build;${OUT}/two-tetrahedra.obj;--store;${OUT}/store;--base-faces;1e30"
+            "build;${OUT}/two-tetrahedra.obj;--store;${OUT}/store;--placement;middle"
+            "build;${OUT}/two-tetrahedra.obj;--store;${OUT}/store;--paper;--placement;endpoint")
   execute_process(COMMAND "${VENEER}" ${bad} RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
   if(NOT rc EQUAL 2)
     message(FATAL_ERROR "veneer ${bad}: expected exit 2, got ${rc}: ${err}")
   endif()
 endforeach()
+
+# build --placement endpoint: a model of its own, whose options say so
+file(REMOVE_RECURSE "${OUT}/placement-store")
+foreach(p optimal endpoint)
+  execute_process(COMMAND "${VENEER}" build "${DATA}/models/spot/spot_triangulated.obj" --store "${OUT}/placement-store"
+                  --placement ${p} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "veneer build --placement ${p} failed (${rc}): ${err}")
+  endif()
+endforeach()
+file(GLOB infos "${OUT}/placement-store/models/*/info.json")
+set(endpoint_builds 0)
+foreach(f ${infos})
+  file(READ "${f}" info)
+  string(JSON options GET "${info}" options)
+  if(options MATCHES ";placement=endpoint$")
+    math(EXPR endpoint_builds "${endpoint_builds} + 1")
+  endif()
+endforeach()
+list(LENGTH infos n_infos)
+if(NOT n_infos EQUAL 2 OR NOT endpoint_builds EQUAL 1)
+  message(FATAL_ERROR "expected two models, one built with placement=endpoint, got ${n_infos} and ${endpoint_builds}")
+endif()

@@ -3,8 +3,9 @@
 //   other attributes, error); the whole progressive stream (base + batches) against Draco
 //   single-rate (edgebreaker, speed 5) of the full mesh at the same quantization; and the
 //   client's work timed apart: the base, the batches' decode, refine, and all of it.
-//   usage: bench_proto [--reps N] [--group N] [MODEL...]   (default: 5 timed passes of the shared
-//   furniture set; --group: EncodeOptions::group_splits, 0 keeps the decimator's order)
+//   usage: bench_proto [--reps N] [--group N] [--placement optimal|endpoint] [MODEL...]
+//   (default: 5 timed passes of the shared furniture set; --group: EncodeOptions::group_splits,
+//   0 keeps the decimator's order; --placement: DecimateOptions::placement of the record)
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
@@ -65,10 +66,13 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 int main(int argc, char** argv) {
   std::vector<std::string> models;
   int reps = 5;
+  bool endpoint = false;
   proto::EncodeOptions eo;
   for (int i = 1; i < argc; ++i) {
     if (std::string(argv[i]) == "--reps" && i + 1 < argc)
       reps = std::max(1, std::atoi(argv[++i]));
+    else if (std::string(argv[i]) == "--placement" && i + 1 < argc)
+      endpoint = std::string(argv[++i]) == "endpoint";
     else if (std::string(argv[i]) == "--group" && i + 1 < argc)
       eo.group_splits = size_t(std::max(0, std::atoi(argv[++i])));
     else
@@ -98,7 +102,9 @@ int main(int argc, char** argv) {
       std::printf("%-26s skipped: %s\n", name.c_str(), a.status().message().c_str());
       continue;
     }
-    auto pm = core::build_progressive(*a, {});
+    core::ProgressiveOptions po;
+    if (endpoint) po.decimate.placement = core::DecimateOptions::Placement::kEndpoint;
+    auto pm = core::build_progressive(*a, po);
     if (!pm.is_ok()) continue;
     auto enc = proto::encode(*pm, eo);
     if (!enc.is_ok()) {

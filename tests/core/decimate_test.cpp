@@ -845,6 +845,43 @@ TEST(Decimate, TheRemovedVertexsDistanceToTheNewFacesKeepsTheStoolsSeat) {
 }
 
 
+// DecimateOptions::Placement::kEndpoint: a collapse keeps one end where it is, so every vertex
+// of the result sits exactly at a position of the input; the quadric optimum (the default) moves
+// the vertices of smooth regions off them (spot: a smooth surface with few seams; the stool's
+// boxes are nearly all seams and borders, whose collapses keep an end in either mode). Both
+// reach the target.
+TEST(Decimate, EndpointPlacementLeavesEveryVertexAtAnInputPosition) {
+  std::vector<std::pair<std::string, Asset>> inputs;
+  for (const char* rel : {"models/spot/spot_triangulated.obj", "models/painted_wooden_stool/painted_wooden_stool_1k.gltf"}) {
+    auto a = core::import_file(test::data_dir() + "/" + rel, {});
+    ASSERT_TRUE(a.is_ok()) << rel << ": " << a.status().to_string();
+    inputs.push_back({rel, std::move(a).value()});
+  }
+  for (const auto& [name, in] : inputs) {
+    SCOPED_TRACE(name);
+    std::set<std::array<float, 3>> input_positions;
+    for (const auto& p : in.mesh.positions) input_positions.insert({p[0], p[1], p[2]});
+    auto off_input = [&](const core::Mesh& m) {
+      size_t n = 0;
+      for (const auto& p : m.positions) n += input_positions.count({p[0], p[1], p[2]}) == 0;
+      return n;
+    };
+    DecimateOptions endpoint, optimal;
+    endpoint.placement = DecimateOptions::Placement::kEndpoint;
+    const size_t target = in.mesh.triangle_count() / 5;
+    core::DecimateResult re = run(in, target, false, endpoint), ro = run(in, target, false, optimal);
+    EXPECT_LE(re.faces_out, target);
+    EXPECT_LE(ro.faces_out, target);
+    EXPECT_EQ(off_input(re.asset.mesh), 0u);
+    if (name.find("spot") != std::string::npos) {
+      EXPECT_GT(off_input(ro.asset.mesh), ro.asset.mesh.positions.size() / 2);
+    }
+    // paper mode places by its own rule: the option changes nothing there
+    core::DecimateResult pe = run(in, target, true, endpoint), po = run(in, target, true, optimal);
+    EXPECT_EQ(pe.asset.mesh.positions, po.asset.mesh.positions);
+  }
+}
+
 // A vertex of high valence finds its seam edges another way (DecimateOptions::high_valence: a
 // slot per position, and its last answer kept while the mesh is unchanged; a search per corner
 // made a 5,000-triangle fan take a minute). A disk of four rings of 600 segments around one

@@ -162,6 +162,52 @@ TEST(Proto, Version4CodesTheRegroupedVerticesInFewerBits) {
   }
 }
 
+// DecimateOptions::Placement::kEndpoint: every split leaves its vertex where it was, so the
+// stream codes one position per split and no update of that vertex's attributes; it still
+// rebuilds every level exactly.
+TEST(Proto, EndpointPlacementSplitsMoveNoVertexAndCodeInFewerBytes) {
+  for (auto& [name, a] : inputs(false)) {
+    SCOPED_TRACE(name);
+    core::ProgressiveOptions optimal, endpoint;
+    endpoint.decimate.placement = core::DecimateOptions::Placement::kEndpoint;
+    auto po = core::build_progressive(a, optimal), pe = core::build_progressive(a, endpoint);
+    ASSERT_TRUE(po.is_ok() && pe.is_ok());
+    // walk the record: a split's vertex keeps the place it had
+    auto moved = [](const core::ProgressiveMesh& pm) {
+      std::vector<core::Vec3> at = pm.base.mesh.positions;
+      size_t n = 0;
+      for (const core::VertexSplit& s : pm.splits) {
+        if (at[s.vertex] != s.vertex_position) ++n;
+        at[s.vertex] = s.vertex_position;
+        at.push_back(s.new_position);
+      }
+      return n;
+    };
+    ASSERT_GT(pe->splits.size(), 0u);
+    EXPECT_EQ(moved(*pe), 0u);
+    EXPECT_GT(moved(*po), pe->splits.size() / 4);  // the quadric optimum moves most of them
+    auto eo = proto::encode(*po, {}), ee = proto::encode(*pe, {});
+    ASSERT_TRUE(eo.is_ok() && ee.is_ok());
+    auto bytes = [](const proto::Encoded& e) {
+      size_t n = 0;
+      for (const auto& b : e.batches) n += b.size();
+      return n;
+    };
+    const double per_o = 8.0 * double(bytes(*eo)) / double(po->splits.size()),
+                 per_e = 8.0 * double(bytes(*ee)) / double(pe->splits.size());
+    std::printf("%-60s bits per split: optimal placement %.1f, endpoint %.1f\n", name.c_str(), per_o, per_e);
+    EXPECT_LT(per_e, 0.92 * per_o);
+    // and the decoded stream rebuilds the quantized record's full mesh exactly
+    auto st = proto::decode_base(ee->base.data(), ee->base.size());
+    ASSERT_TRUE(st.is_ok()) << st.status().to_string();
+    for (const auto& b : ee->batches) ASSERT_TRUE(proto::decode_batch(b.data(), b.size(), *st).is_ok());
+    core::RenderMesh m = core::render_base(st->pm), want = core::render_base(ee->quantized);
+    ASSERT_TRUE(core::refine(m, st->pm, st->pm.splits.size()).is_ok());
+    ASSERT_TRUE(core::refine(want, ee->quantized, ee->quantized.splits.size()).is_ok());
+    EXPECT_TRUE(same_buffers(m, want));
+  }
+}
+
 // encode() refuses a record whose splits name indices past what they see, before coding it.
 TEST(Proto, AnInconsistentRecordIsRefusedNotEncoded) {
   core::ProgressiveMesh pm = build(test::make_grid(12));

@@ -53,8 +53,9 @@ httplib::Result post_model(httplib::Client& c, const std::vector<uint8_t>& body,
 }
 
 // Uploads and waits for the build; returns the id ("" on failure).
-std::string upload_and_build(httplib::Client& c, const std::vector<uint8_t>& body, const httplib::Headers& headers = {}) {
-  auto r = post_model(c, body, "", headers);
+std::string upload_and_build(httplib::Client& c, const std::vector<uint8_t>& body, const httplib::Headers& headers = {},
+                             const std::string& query = "") {
+  auto r = post_model(c, body, query, headers);
   EXPECT_TRUE(r);
   if (!r) return "";
   EXPECT_TRUE(r->status == 202 || r->status == 200) << r->status << " " << r->body;
@@ -373,6 +374,23 @@ TEST(Http, UploadBuildStreamAndRebuildEqualsLodGlb) {
   EXPECT_EQ(opt->status, 202);
   EXPECT_NE(test::json_of(opt)["id"], test::json_of(post_model(c, cases[0].bytes))["id"]);
   EXPECT_EQ(status_of(post_model(c, cases[0].bytes, "?base_faces=lots")), 400);
+  // placement=endpoint: another model, rebuilt just as exactly, in fewer batch bytes
+  auto original = core::import_memory(cases[1].bytes, core::FileFormat::kUnknown, {});
+  ASSERT_TRUE(original.is_ok());
+  const std::string optimal_id = test::json_of(post_model(c, cases[1].bytes))["id"];
+  const std::string endpoint_id = upload_and_build(c, cases[1].bytes, {}, "?placement=endpoint");
+  ASSERT_FALSE(endpoint_id.empty());
+  EXPECT_NE(endpoint_id, optimal_id);
+  check_model(c, endpoint_id, *original);
+  auto batch_bytes = [&](const std::string& id) {
+    json m = json::parse(body_of(c.Get("/v1/models/" + id + "/manifest.json")));
+    size_t n = 0;
+    for (const auto& b : m["batches"]) n += b["bytes"].get<size_t>();
+    return n;
+  };
+  EXPECT_LT(batch_bytes(endpoint_id), batch_bytes(optimal_id));
+  EXPECT_EQ(status_of(post_model(c, cases[1].bytes, "?placement=middle")), 400);
+  EXPECT_EQ(status_of(post_model(c, cases[1].bytes, "?placement=endpoint&paper=1")), 400);
 }
 
 TEST(Http, UploadsAreNamedAfterTheirFileName) {

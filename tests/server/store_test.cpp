@@ -178,6 +178,19 @@ TEST(Store, BuildOptionsHaveOneCanonicalString) {
   EXPECT_FALSE(server::build_options_from_query({{"bogus", "1"}}).is_ok());
   EXPECT_FALSE(server::build_options_from_query({{"batch_bytes", "10"}}).is_ok());
   EXPECT_FALSE(server::parse_build_options("v2;base=0").is_ok());
+  // the endpoint placement is part of the id; the default placement adds nothing, so models
+  // built before the option keep their ids
+  auto e = server::build_options_from_query({{"placement", "endpoint"}});
+  ASSERT_TRUE(e.is_ok());
+  EXPECT_EQ(e->canonical(), "v1;base=0;paper=0;batch=32768;placement=endpoint");
+  auto e_back = server::parse_build_options(e->canonical());
+  ASSERT_TRUE(e_back.is_ok());
+  EXPECT_TRUE(e_back->endpoint);
+  auto opt = server::build_options_from_query({{"placement", "optimal"}});
+  ASSERT_TRUE(opt.is_ok());
+  EXPECT_EQ(opt->canonical(), o.canonical());
+  EXPECT_FALSE(server::build_options_from_query({{"placement", "middle"}}).is_ok());
+  EXPECT_FALSE(server::build_options_from_query({{"placement", "endpoint"}, {"paper", "1"}}).is_ok());
 }
 
 TEST(Store, DisplayNamesComeFromFileNamesAndSurviveARebuild) {
