@@ -99,8 +99,8 @@ int run_build(int argc, char** argv) {
                  "  --base-faces N  base mesh size (default max(256, faces/100))\n"
                  "  --paper         decimate with the paper's method\n"
                  "  --placement P   where a collapse puts the merged vertex: optimal (default, the quadric\n"
-                 "                  optimum) or endpoint (an end of the edge: about 17%% fewer batch bytes,\n"
-                 "                  coarser intermediate levels)\n");
+                 "                  optimum) or endpoint (an end of the edge, down to a quarter of the\n"
+                 "                  faces: about 14%% fewer batch bytes, a slightly coarser 50%% level)\n");
     return args.has("help") ? 0 : 2;
   }
   for (const auto& u : args.unknown({"help", "store", "j", "base-faces", "paper", "placement"})) {

@@ -348,6 +348,7 @@ class Decimator {
   double cos_max_angle_ = 0;
   double cos_free_angle_ = -1;     // kFree collapses may turn face normals this far in any stage
   size_t faces_ = 0;
+  size_t endpoint_floor_ = 0;  // kEndpoint while more faces than this are left
   size_t collapse_count_ = 0;
   double error_sum_ = 0, error_max_ = 0;  // over the collapses taken
   size_t attr_stride_ = 0;
@@ -583,7 +584,7 @@ Candidate Decimator::evaluate_direction(uint32_t u, uint32_t v, Rule rule, const
       }
     }
   }
-  if (rule == kGeneral && !opt_.paper && opt_.placement == DecimateOptions::Placement::kEndpoint) {
+  if (rule == kGeneral && !opt_.paper && opt_.placement == DecimateOptions::Placement::kEndpoint && faces_ > endpoint_floor_) {
     // a half-edge collapse: the end with the smaller error stays (v on ties)
     if (q.eval(pu) < q.eval(pv)) {
       p = pu;
@@ -1389,6 +1390,7 @@ Status Decimator::run(DecimateResult* out) {
   for (uint32_t t = 0; t < nt; ++t)
     for (uint32_t p : tpos_[t]) pool_[vt_begin_[p] + vt_size_[p]++] = t;
   faces_ = nt;
+  endpoint_floor_ = size_t(opt_.endpoint_down_to * double(nt));
   attr_stride_ = 2 * mesh_.uv.size() + (mesh_.has_normals() ? 3 : 0) + (mesh_.has_colors() ? 4 : 0);
   mark_.assign(np, 0);
   last_push_.assign(np, 0);
@@ -1537,7 +1539,15 @@ Status Decimator::run(DecimateResult* out) {
     const Stage& st = stages[s];
     cos_max_angle_ = std::cos(st.normal_angle_deg * M_PI / 180.0);
     if (s > 0) push_all(st);
+    // kEndpoint down to endpoint_down_to of the faces, then the optimum: every queued cost was an
+    // endpoint's, so the queue is filled afresh once
+    bool to_optimum = opt_.placement == DecimateOptions::Placement::kEndpoint && !opt_.paper && endpoint_floor_ > 0 &&
+                      faces_ > endpoint_floor_;
     while (faces_ > opt_.target_faces && (!heap_.empty() || next_drop_ < drops_.size())) {
+      if (to_optimum && faces_ <= endpoint_floor_) {
+        to_optimum = false;
+        push_all(st);
+      }
       if (next_drop_cost() <= heap_.min_cost()) {
         drop_next_part();
         continue;
@@ -1706,6 +1716,7 @@ Status check_input(const Mesh& m) {
 // The options decimate() refuses (kInvalidInput), before it touches the input.
 Status check_options(const DecimateOptions& o) {
   if (!(o.distance_weight >= 0) || !std::isfinite(o.distance_weight)) return invalid_input("distance_weight must be >= 0");
+  if (!(o.endpoint_down_to >= 0 && o.endpoint_down_to <= 1)) return invalid_input("endpoint_down_to must be within 0..1");
   if (!(o.texture_shape_exponent >= 0) || !(o.texture_shape_exponent <= 8))
     return invalid_input("texture_shape_exponent must be within 0..8");
   if (!(o.drop_parts_below >= 0) || !std::isfinite(o.drop_parts_below))

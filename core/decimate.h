@@ -183,16 +183,20 @@ struct DecimateOptions {
   // compares.
   size_t high_valence = 32;
   // Default mode: where a collapse of two interior vertices puts the merged vertex. kOptimal:
-  // the quadric optimum (E_shape's minimum, as the paper does). kEndpoint: the end with the
-  // smaller quadric error stays where it is and keeps its attributes (a half-edge collapse;
-  // every other rule already keeps an endpoint). Every position of every level is then an input
-  // position, and a vertex split moves no vertex: a progressive stream carries one new position
-  // per split instead of two and no attribute update for the vertex that stays, about 17%
-  // fewer batch bytes on the furniture set (85.0 instead of 102.6 bits per split, stream /
-  // single-rate Draco 1.38 instead of 1.64), for a coarser shape at the intermediate levels
-  // (veneer eval's unlit RMS at 10% of the faces: SheenChair 1.35 -> 1.92, sofa_03 5.21 -> 5.53,
-  // painted_wooden_cabinet 19.6 -> 17.9; docs/bench/proto.md). Ignored in paper mode.
+  // the quadric optimum (E_shape's minimum, as the paper does). kEndpoint: while the mesh has
+  // more than endpoint_down_to times the input's faces, the end with the smaller quadric error
+  // stays where it is and keeps its attributes (a half-edge collapse; every other rule already
+  // keeps an end); below that, the optimum (the queue is filled afresh there). Each split of
+  // the fine part of a progressive record then moves no vertex: the stream codes one position
+  // instead of two and no attribute update for the vertex that stays. On the furniture set
+  // (docs/bench/proto.md), down to 0.25: 87.9 instead of 102.6 bits per split (stream /
+  // single-rate Draco 1.43 instead of 1.64), with the levels at 20% and 10% as good (veneer
+  // eval's geometric mean RMS 3.342 / 3.970 unlit / lit, against 3.298 / 4.028) and the 50%
+  // level a little coarser (0.808 / 0.937 against 0.695 / 0.871); down to 0 (every collapse):
+  // 85.0 bits per split and 1.38, and every level coarser (SheenChair at 10%: 1.35 -> 1.92
+  // unlit). The full level is the exact original either way. Ignored in paper mode.
   enum class Placement { kOptimal, kEndpoint } placement = Placement::kOptimal;
+  double endpoint_down_to = 0.25;  // kEndpoint: a fraction of the input's faces, 0..1
   // Called now and then with the fraction done (0..1); return false to cancel.
   std::function<bool(double)> progress;
 };
@@ -268,7 +272,8 @@ struct DecimateResult {
 // Preconditions: none on the mesh (locked regions are detected); wedge arrays consistent.
 // Errors: kInvalidInput for inconsistent arrays (check_mesh() in core/asset.h, and degenerate
 // triangles) or options it refuses (drop_parts_below negative, NaN, or with keep_log or paper;
-// distance_weight negative or not finite; texture_shape_exponent outside [0, 8] or NaN);
+// distance_weight negative or not finite; texture_shape_exponent outside [0, 8] or NaN;
+// endpoint_down_to outside [0, 1] or NaN);
 // kCancelled when progress returns false.
 Result<DecimateResult> decimate(const Asset& input, const DecimateOptions& options);
 

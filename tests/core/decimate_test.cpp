@@ -845,11 +845,12 @@ TEST(Decimate, TheRemovedVertexsDistanceToTheNewFacesKeepsTheStoolsSeat) {
 }
 
 
-// DecimateOptions::Placement::kEndpoint: a collapse keeps one end where it is, so every vertex
-// of the result sits exactly at a position of the input; the quadric optimum (the default) moves
-// the vertices of smooth regions off them (spot: a smooth surface with few seams; the stool's
-// boxes are nearly all seams and borders, whose collapses keep an end in either mode). Both
-// reach the target.
+// DecimateOptions::Placement::kEndpoint: a collapse keeps one end where it is while the mesh has
+// more than endpoint_down_to of the input's faces, so down to there every vertex of the result
+// sits exactly at a position of the input; the quadric optimum (the default, and kEndpoint
+// below endpoint_down_to) moves the vertices of smooth regions off them (spot: a smooth surface
+// with few seams; the stool's boxes are nearly all seams and borders, whose collapses keep an end
+// in either mode). Every run reaches its target.
 TEST(Decimate, EndpointPlacementLeavesEveryVertexAtAnInputPosition) {
   std::vector<std::pair<std::string, Asset>> inputs;
   for (const char* rel : {"models/spot/spot_triangulated.obj", "models/painted_wooden_stool/painted_wooden_stool_1k.gltf"}) {
@@ -859,6 +860,7 @@ TEST(Decimate, EndpointPlacementLeavesEveryVertexAtAnInputPosition) {
   }
   for (const auto& [name, in] : inputs) {
     SCOPED_TRACE(name);
+    const bool smooth = name.find("spot") != std::string::npos;
     std::set<std::array<float, 3>> input_positions;
     for (const auto& p : in.mesh.positions) input_positions.insert({p[0], p[1], p[2]});
     auto off_input = [&](const core::Mesh& m) {
@@ -866,19 +868,31 @@ TEST(Decimate, EndpointPlacementLeavesEveryVertexAtAnInputPosition) {
       for (const auto& p : m.positions) n += input_positions.count({p[0], p[1], p[2]}) == 0;
       return n;
     };
-    DecimateOptions endpoint, optimal;
-    endpoint.placement = DecimateOptions::Placement::kEndpoint;
-    const size_t target = in.mesh.triangle_count() / 5;
-    core::DecimateResult re = run(in, target, false, endpoint), ro = run(in, target, false, optimal);
-    EXPECT_LE(re.faces_out, target);
-    EXPECT_LE(ro.faces_out, target);
-    EXPECT_EQ(off_input(re.asset.mesh), 0u);
-    if (name.find("spot") != std::string::npos) {
-      EXPECT_GT(off_input(ro.asset.mesh), ro.asset.mesh.positions.size() / 2);
+    DecimateOptions all, fine, optimal;
+    all.placement = fine.placement = DecimateOptions::Placement::kEndpoint;
+    all.endpoint_down_to = 0;
+    ASSERT_EQ(fine.endpoint_down_to, 0.25);
+    const size_t n = in.mesh.triangle_count(), fifth = n / 5, third = n / 3;
+    core::DecimateResult r_all = run(in, fifth, false, all), r_opt = run(in, fifth, false, optimal),
+                         r_fine = run(in, fifth, false, fine), r_fine_third = run(in, third, false, fine);
+    for (const auto* r : {&r_all, &r_opt, &r_fine}) EXPECT_LE(r->faces_out, fifth);
+    EXPECT_LE(r_fine_third.faces_out, third);
+    EXPECT_EQ(off_input(r_all.asset.mesh), 0u);
+    EXPECT_EQ(off_input(r_fine_third.asset.mesh), 0u);  // every collapse above a quarter of the faces
+    if (smooth) {
+      EXPECT_GT(off_input(r_opt.asset.mesh), r_opt.asset.mesh.positions.size() / 2);
+      EXPECT_GT(off_input(r_fine.asset.mesh), 0u);  // the optimum from a quarter of the faces down
+      EXPECT_LT(off_input(r_fine.asset.mesh), off_input(r_opt.asset.mesh));
     }
     // paper mode places by its own rule: the option changes nothing there
-    core::DecimateResult pe = run(in, target, true, endpoint), po = run(in, target, true, optimal);
+    core::DecimateResult pe = run(in, fifth, true, all), po = run(in, fifth, true, optimal);
     EXPECT_EQ(pe.asset.mesh.positions, po.asset.mesh.positions);
+  }
+  DecimateOptions bad;
+  bad.target_faces = 10;
+  for (double d : {-0.1, 1.5, std::nan("")}) {
+    bad.endpoint_down_to = d;
+    EXPECT_EQ(core::decimate(inputs[0].second, bad).status().code(), StatusCode::kInvalidInput) << d;
   }
 }
 

@@ -4,7 +4,8 @@
 // switches) or glTF (one to three primitives, with a second UV set and vertex colours), which
 // goes through the importer as an upload does (welding, non-manifold edges split apart,
 // degenerate faces dropped), then:
-//   - core::build_progressive (default or paper mode, a base size from the bytes), proto::encode,
+//   - core::build_progressive (default mode at either placement, or paper mode; a base size from
+//     the bytes; at the endpoint placement no split of the fine part may move its vertex), proto::encode,
 //     and the decoders on what encode wrote: refined to the end they must hold exactly core's
 //     quantized full mesh (a record that does not decode would be refused by a build, so this
 //     also finds records the server could not serve);
@@ -40,13 +41,15 @@ struct Bytes {
   }
 };
 
-std::string make_obj(Bytes& in, bool* paper, size_t* base_faces, double* ratio) {
+std::string make_obj(Bytes& in, bool* paper, size_t* base_faces, double* ratio, bool* endpoint) {
   const uint8_t flags = in.next();
   *paper = flags & 1;
   const bool normals = flags & 2;
   *ratio = 0.05 + 0.9 * double(in.next()) / 255.0;
   const size_t np = 3 + in.next() % 90, nt = 1 + in.next() % 24, nn = 1 + in.next() % 8;
-  *base_faces = in.next() % 64;
+  const uint8_t base = in.next();
+  *base_faces = base % 64;
+  *endpoint = base & 64;  // default mode: DecimateOptions::Placement::kEndpoint
   std::string obj;
   char line[96];
   for (size_t i = 0; i < np; ++i) {
@@ -106,13 +109,15 @@ std::string base64(const std::vector<uint8_t>& b) {
 
 // The same kind of mesh as a glTF of one to three primitives (a material each), with what an OBJ
 // cannot carry: a second UV set and vertex colours, besides normals.
-std::string make_gltf(Bytes& in, bool* paper, size_t* base_faces, double* ratio) {
+std::string make_gltf(Bytes& in, bool* paper, size_t* base_faces, double* ratio, bool* endpoint) {
   const uint8_t flags = in.next();
   *paper = flags & 1;
   const bool normals = flags & 2, uv1 = flags & 8, colors = flags & 16;
   const int primitives = 1 + (flags >> 5) % 3;
   *ratio = 0.05 + 0.9 * double(in.next()) / 255.0;
-  *base_faces = in.next() % 64;
+  const uint8_t base = in.next();
+  *base_faces = base % 64;
+  *endpoint = base & 64;  // default mode: DecimateOptions::Placement::kEndpoint
   std::vector<uint8_t> buf;
   auto put = [&](const void* p, size_t n) {
     while (buf.size() % 4) buf.push_back(0);
@@ -186,15 +191,28 @@ std::string make_gltf(Bytes& in, bool* paper, size_t* base_faces, double* ratio)
          "],\"accessors\":[" + accessors + "]}";
 }
 
-void check_progressive(const veneer::core::Asset& a, bool paper, size_t base_faces) {
+void check_progressive(const veneer::core::Asset& a, bool paper, size_t base_faces, bool endpoint) {
   namespace core = veneer::core;
   namespace proto = veneer::proto;
   core::ProgressiveOptions po;
   po.base_faces = base_faces;
   po.decimate.paper = paper;
+  if (endpoint) po.decimate.placement = core::DecimateOptions::Placement::kEndpoint;
+  if (base_faces % 2) po.decimate.endpoint_down_to = 0;  // every collapse, or down to a quarter of the faces
   auto pm = core::build_progressive(a, po);
   if (!pm.is_ok()) return;
   if (pm->faces_at(pm->splits.size()) != a.mesh.triangle_count()) __builtin_trap();  // the full level is the input
+  if (endpoint && !paper) {  // every split of the fine part leaves its vertex where it was
+    const size_t floor = size_t(po.decimate.endpoint_down_to * double(a.mesh.triangle_count()));
+    std::vector<core::Vec3> at = pm->base.mesh.positions;
+    for (size_t i = 0; i < pm->splits.size(); ++i) {
+      const core::VertexSplit& s = pm->splits[i];
+      if (s.vertex >= at.size()) __builtin_trap();
+      if (pm->faces_at(i + 1) > floor && at[s.vertex] != s.vertex_position) __builtin_trap();
+      at[s.vertex] = s.vertex_position;
+      at.push_back(s.new_position);
+    }
+  }
   proto::EncodeOptions eo;
   eo.batch_bytes = 512;  // several batches, and cuts inside runs
   auto enc = proto::encode(*pm, eo);
@@ -233,18 +251,19 @@ void check_simplify(const veneer::core::Asset& a, bool paper, double ratio) {
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   Bytes in{data, size};
-  bool paper = false;
+  bool paper = false, endpoint = false;
   size_t base_faces = 0;
   double ratio = 0.5;
   // the first byte's bit 2 picks the file type; the rest of it is the generator's flags
   const bool gltf = size > 0 && (data[0] & 4);
-  const std::string text = gltf ? make_gltf(in, &paper, &base_faces, &ratio) : make_obj(in, &paper, &base_faces, &ratio);
+  const std::string text = gltf ? make_gltf(in, &paper, &base_faces, &ratio, &endpoint)
+                                : make_obj(in, &paper, &base_faces, &ratio, &endpoint);
   veneer::core::ImportOptions io;
   io.allow_external_files = false;  // a data: URI is not external
   auto a = veneer::core::import_memory(std::vector<uint8_t>(text.begin(), text.end()),
                                        gltf ? veneer::core::FileFormat::kGltf : veneer::core::FileFormat::kObj, io);
   if (!a.is_ok() || a->mesh.triangle_count() == 0) return 0;
-  check_progressive(*a, paper, base_faces);
+  check_progressive(*a, paper, base_faces, endpoint);
   check_simplify(*a, paper, ratio);
   return 0;
 }

@@ -162,42 +162,56 @@ TEST(Proto, Version4CodesTheRegroupedVerticesInFewerBits) {
   }
 }
 
-// DecimateOptions::Placement::kEndpoint: every split leaves its vertex where it was, so the
-// stream codes one position per split and no update of that vertex's attributes; it still
-// rebuilds every level exactly.
+// DecimateOptions::Placement::kEndpoint: every split of the record's fine part (where the mesh
+// it refines has more than endpoint_down_to of the input's faces) leaves its vertex where it was,
+// so the stream codes one position for it and no update of that vertex's attributes; the coarse
+// part keeps the optimum. Fewer bytes either way, and every level is still rebuilt exactly.
 TEST(Proto, EndpointPlacementSplitsMoveNoVertexAndCodeInFewerBytes) {
   for (auto& [name, a] : inputs(false)) {
     SCOPED_TRACE(name);
-    core::ProgressiveOptions optimal, endpoint;
-    endpoint.decimate.placement = core::DecimateOptions::Placement::kEndpoint;
-    auto po = core::build_progressive(a, optimal), pe = core::build_progressive(a, endpoint);
-    ASSERT_TRUE(po.is_ok() && pe.is_ok());
-    // walk the record: a split's vertex keeps the place it had
-    auto moved = [](const core::ProgressiveMesh& pm) {
+    core::ProgressiveOptions optimal, fine, all;
+    fine.decimate.placement = all.decimate.placement = core::DecimateOptions::Placement::kEndpoint;
+    all.decimate.endpoint_down_to = 0;
+    auto po = core::build_progressive(a, optimal), pf = core::build_progressive(a, fine), pa = core::build_progressive(a, all);
+    ASSERT_TRUE(po.is_ok() && pf.is_ok() && pa.is_ok());
+    const size_t floor = size_t(0.25 * double(a.mesh.triangle_count()));
+    // walk the record: which splits move their vertex, in the fine part and in the coarse part
+    auto moved = [&](const core::ProgressiveMesh& pm, size_t* coarse) {
       std::vector<core::Vec3> at = pm.base.mesh.positions;
       size_t n = 0;
-      for (const core::VertexSplit& s : pm.splits) {
-        if (at[s.vertex] != s.vertex_position) ++n;
+      *coarse = 0;
+      for (size_t i = 0; i < pm.splits.size(); ++i) {
+        const core::VertexSplit& s = pm.splits[i];
+        if (at[s.vertex] != s.vertex_position) ++(pm.faces_at(i + 1) > floor ? n : *coarse);
         at[s.vertex] = s.vertex_position;
         at.push_back(s.new_position);
       }
       return n;
     };
-    ASSERT_GT(pe->splits.size(), 0u);
-    EXPECT_EQ(moved(*pe), 0u);
-    EXPECT_GT(moved(*po), pe->splits.size() / 4);  // the quadric optimum moves most of them
-    auto eo = proto::encode(*po, {}), ee = proto::encode(*pe, {});
-    ASSERT_TRUE(eo.is_ok() && ee.is_ok());
-    auto bytes = [](const proto::Encoded& e) {
+    ASSERT_GT(pf->splits.size(), 0u);
+    size_t coarse_o, coarse_f, coarse_a;
+    const size_t fine_o = moved(*po, &coarse_o), fine_f = moved(*pf, &coarse_f), fine_a = moved(*pa, &coarse_a);
+    EXPECT_EQ(fine_f, 0u);
+    EXPECT_EQ(fine_a + coarse_a, 0u);
+    EXPECT_GT(fine_o, 0u);  // the quadric optimum moves them
+    if (name == "models/spot/spot_triangulated.obj") {
+      EXPECT_GT(coarse_f, 0u);  // and does below the floor
+    }
+    auto bits = [](const core::ProgressiveMesh& pm) {
+      auto e = proto::encode(pm, {});
+      EXPECT_TRUE(e.is_ok());
       size_t n = 0;
-      for (const auto& b : e.batches) n += b.size();
-      return n;
+      for (const auto& b : e->batches) n += b.size();
+      return 8.0 * double(n) / double(pm.splits.size());
     };
-    const double per_o = 8.0 * double(bytes(*eo)) / double(po->splits.size()),
-                 per_e = 8.0 * double(bytes(*ee)) / double(pe->splits.size());
-    std::printf("%-60s bits per split: optimal placement %.1f, endpoint %.1f\n", name.c_str(), per_o, per_e);
-    EXPECT_LT(per_e, 0.92 * per_o);
+    const double b_o = bits(*po), b_f = bits(*pf), b_a = bits(*pa);
+    std::printf("%-60s bits per split: optimal placement %.1f, endpoint down to 1/4 %.1f, all the way %.1f\n", name.c_str(),
+                b_o, b_f, b_a);
+    EXPECT_LT(b_f, 0.95 * b_o);
+    EXPECT_LT(b_a, 0.92 * b_o);
     // and the decoded stream rebuilds the quantized record's full mesh exactly
+    auto ee = proto::encode(*pf, {});
+    ASSERT_TRUE(ee.is_ok());
     auto st = proto::decode_base(ee->base.data(), ee->base.size());
     ASSERT_TRUE(st.is_ok()) << st.status().to_string();
     for (const auto& b : ee->batches) ASSERT_TRUE(proto::decode_batch(b.data(), b.size(), *st).is_ok());
