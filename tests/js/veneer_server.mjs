@@ -5,8 +5,8 @@ import fs from 'node:fs';
 import path from 'node:path';
 
 // Builds `models` into `store`; returns [{file, id, dir}] in order.
-export function buildStore(veneer, store, models) {
-  const r = spawnSync(veneer, ['build', ...models, '--store', store], { encoding: 'utf8', timeout: 300000 });
+export function buildStore(veneer, store, models, extra = []) {
+  const r = spawnSync(veneer, ['build', ...models, '--store', store, ...extra], { encoding: 'utf8', timeout: 300000 });
   if (r.status !== 0) throw new Error(`veneer build failed (${r.status}): ${r.stderr}${r.stdout}`);
   const out = [];
   for (const file of models) {

@@ -28,6 +28,12 @@ fs.rmSync(out, { recursive: true, force: true });
 fs.mkdirSync(out, { recursive: true });
 const store = path.join(out, 'store');
 const entries = buildStore(veneer, store, models);
+// the smallest model once more, built with --placement endpoint (its fine splits move no vertex:
+// the decoder's "s stays" path on nearly every split)
+const faces = (e) => readJson(path.join(e.dir, 'manifest.json')).full.faces;
+const smallest = entries.reduce((a, b) => (faces(a) <= faces(b) ? a : b)).file;
+for (const e of buildStore(veneer, store, [smallest], ['--placement', 'endpoint'])) entries.push({ ...e, tag: 'endpoint' });
+if (entries[entries.length - 1].id === entries.find((e) => e.file === smallest).id) throw new Error('--placement endpoint built the same model id');
 let failures = 0;
 const fail = (m) => { console.log('FAIL ' + m); failures++; };
 
@@ -75,7 +81,7 @@ try {
   }
 
   for (const e of entries) {
-    const name = path.basename(e.file).replace(/\.[a-z]+$/, '');
+    const stem = path.basename(e.file).replace(/\.[a-z]+$/, ''), name = stem + (e.tag ? `-${e.tag}` : '');
     const manifest = readJson(path.join(e.dir, 'manifest.json'));
     const total = manifest.full.splits;
     const mid = Math.floor(total * 0.37) + 1; // not on a batch boundary
@@ -100,7 +106,7 @@ try {
     // first material's name, else the id
     const info = readJson(path.join(e.dir, 'info.json'));
     const label = info.name || (manifest.gltf.materials[0] && manifest.gltf.materials[0].name) || e.id;
-    if (info.name !== name) fail(`${name}: info.json names the model '${info.name}'`);
+    if (info.name !== stem) fail(`${name}: info.json names the model '${info.name}'`);
     const titled = await page.waitForFunction((l) => document.getElementById('title').textContent === l, label, { timeout: 10000 })
       .then(() => true, () => false);
     if (!titled) fail(`${name}: the page is titled '${await page.evaluate(() => document.getElementById('title').textContent)}', expected '${label}'`);
