@@ -137,6 +137,22 @@ TEST(Proto, Version3CodesAttributesAndNewTrianglesInFewerBitsThanVersion2) {
 // 4.0: the encoder regroups the splits (core::group_splits) and codes each split vertex as a
 // step up from the previous one. On the regrouped record the vertex field costs less than 3.0's
 // uniform ids, and the served stream is smaller than that of the decimator's order.
+// The stream of `e` decoded and refined to the end gives the buffers of core's refine of the
+// quantized record.
+::testing::AssertionResult rebuilds_quantized_record(const proto::Encoded& e) {
+  auto st = proto::decode_base(e.base.data(), e.base.size());
+  if (!st.is_ok()) return ::testing::AssertionFailure() << "base: " << st.status().to_string();
+  for (const auto& b : e.batches)
+    if (Status s = proto::decode_batch(b.data(), b.size(), *st); !s.is_ok())
+      return ::testing::AssertionFailure() << "batch: " << s.to_string();
+  core::RenderMesh reference = core::render_base(e.quantized), client = core::render_base(st->pm);
+  if (!core::refine(reference, e.quantized, e.quantized.splits.size()).is_ok() ||
+      !core::refine(client, st->pm, st->pm.splits.size()).is_ok())
+    return ::testing::AssertionFailure() << "refine failed";
+  if (!same_buffers(reference, client)) return ::testing::AssertionFailure() << "the buffers differ";
+  return ::testing::AssertionSuccess();
+}
+
 TEST(Proto, Version4CodesTheRegroupedVerticesInFewerBits) {
   for (auto& [name, a] : inputs(true)) {
     SCOPED_TRACE(name);
@@ -212,13 +228,7 @@ TEST(Proto, EndpointPlacementSplitsMoveNoVertexAndCodeInFewerBytes) {
     // and the decoded stream rebuilds the quantized record's full mesh exactly
     auto ee = proto::encode(*pf, {});
     ASSERT_TRUE(ee.is_ok());
-    auto st = proto::decode_base(ee->base.data(), ee->base.size());
-    ASSERT_TRUE(st.is_ok()) << st.status().to_string();
-    for (const auto& b : ee->batches) ASSERT_TRUE(proto::decode_batch(b.data(), b.size(), *st).is_ok());
-    core::RenderMesh m = core::render_base(st->pm), want = core::render_base(ee->quantized);
-    ASSERT_TRUE(core::refine(m, st->pm, st->pm.splits.size()).is_ok());
-    ASSERT_TRUE(core::refine(want, ee->quantized, ee->quantized.splits.size()).is_ok());
-    EXPECT_TRUE(same_buffers(m, want));
+    EXPECT_TRUE(rebuilds_quantized_record(*ee));
   }
 }
 
