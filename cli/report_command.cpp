@@ -1,11 +1,13 @@
 // veneer report IN --out DIR: the level table of the progressive record as a page a person can
-// look at: a table (faces, wedges, bytes as GLB and Draco GLB, error, eval RMS), a contact sheet
+// look at: a table (faces, wedges, bytes as GLB and Draco GLB, the bytes a streaming client
+// fetches to reach the level, error, eval RMS), a contact sheet
 // (the original and every level from the same two views) and an RMS-vs-faces plot.
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "cli/cli_util.h"
@@ -15,6 +17,7 @@
 #include "core/progressive.h"
 #include "core/render/eval.h"
 #include "core/render/raster.h"
+#include "proto/proto.h"
 
 namespace veneer::cli {
 namespace {
@@ -22,6 +25,7 @@ namespace {
 struct Row {
   core::Level level;
   size_t glb = 0, draco = 0;
+  size_t stream = 0;  // base + the batches the level needs, as served (0 when the record does not encode)
   double rms_unlit = 0, rms_lit = 0;
 };
 
@@ -73,13 +77,15 @@ int run_report(int argc, char** argv) {
   if (args.has("help") || args.positional().size() != 1 || !args.has("out")) {
     std::fprintf(args.has("help") ? stdout : stderr,
                  "usage: veneer report IN --out DIR [--views N] [--size WxH] [--levels 5000,...] [--texture IMAGE]\n"
+                 "                     [--placement optimal|endpoint]\n"
                  "  builds the progressive record of IN and writes DIR/index.html and DIR/report.md with, per level:\n"
                  "  faces, wedges, bytes (GLB and Draco GLB), geometric error and veneer eval RMS (unlit and lit);\n"
                  "  DIR/contact-sheet.png (the original and each level from two views) and DIR/rms.svg\n"
-                 "  --views, --size   eval cameras and image size (default 10 views at 800x600)\n");
+                 "  --views, --size   eval cameras and image size (default 10 views at 800x600)\n"
+                 "  --placement P     the record's placement, as `veneer build --placement` (default optimal)\n");
     return args.has("help") ? 0 : 2;
   }
-  for (const auto& u : args.unknown({"help", "out", "views", "size", "levels", "texture"})) {
+  for (const auto& u : args.unknown({"help", "out", "views", "size", "levels", "texture", "placement"})) {
     std::fprintf(stderr, "veneer report: unknown option --%s\n", u.c_str());
     return 2;
   }
@@ -93,6 +99,11 @@ int run_report(int argc, char** argv) {
     std::fprintf(stderr, "veneer report: --size is WIDTHxHEIGHT (16..4096)\n");
     return 2;
   }
+  const std::string placement = args.get_or("placement", "optimal");
+  if (placement != "optimal" && placement != "endpoint") {
+    std::fprintf(stderr, "veneer report: --placement takes optimal or endpoint, not '%s'\n", placement.c_str());
+    return 2;
+  }
   core::ImportOptions io;
   io.obj_texture = args.get_or("texture", "");
   const std::string in = args.positional()[0];
@@ -102,6 +113,7 @@ int run_report(int argc, char** argv) {
     return 1;
   }
   core::ProgressiveOptions po;
+  if (placement == "endpoint") po.decimate.placement = core::DecimateOptions::Placement::kEndpoint;
   std::string extra = args.get_or("levels", "");
   for (size_t p = 0; p < extra.size();) {
     size_t c = extra.find(',', p);
@@ -123,6 +135,17 @@ int run_report(int argc, char** argv) {
     return 1;
   }
 
+  // what a streaming client fetches to reach each level: the base and the batches the manifest
+  // says the level needs, encoded as `veneer build` does
+  std::map<std::string, size_t> stream_bytes;
+  if (auto enc = proto::encode(*pm, {}); enc.is_ok()) {
+    for (const auto& l : enc->manifest["levels"]) {
+      size_t b = enc->base.size();
+      for (size_t k = 0; k < l["batches"].get<size_t>() && k < enc->batches.size(); ++k) b += enc->batches[k].size();
+      stream_bytes[l["name"].get<std::string>()] = b;
+    }
+  }
+
   // table rows
   std::vector<Row> rows;
   std::vector<core::Asset> level_assets;
@@ -137,6 +160,7 @@ int run_report(int argc, char** argv) {
     auto dglb = core::export_glb(lvl, dopt);
     r.glb = glb.is_ok() ? glb->size() : 0;
     r.draco = dglb.is_ok() ? dglb->size() : 0;
+    if (auto it = stream_bytes.find(r.level.name); it != stream_bytes.end()) r.stream = it->second;
     auto e = core::evaluate(*asset, lvl, eo);
     if (e.is_ok() && e->summary.size() == 2) {
       r.rms_unlit = e->summary[0].mean_rms;
@@ -184,22 +208,24 @@ int run_report(int argc, char** argv) {
      << pm->splits.size() << " vertex splits from a base of " << pm->base.mesh.triangle_count() << " faces to the full "
      << asset->mesh.triangle_count() << ". RMS: `veneer eval` against the original, " << eo.views << " views at "
      << eo.width << "x" << eo.height << ", luma 0..255. Error: geometric, of the bounding-box diagonal.\n\n"
-     << "| level | faces | wedges | splits | GLB bytes | Draco GLB bytes | error | RMS unlit | RMS lit |\n"
-     << "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+     << "Stream bytes: the base mesh and the refinement batches (not the textures) a streaming client fetches to reach the level.\n\n"
+     << "| level | faces | wedges | splits | GLB bytes | Draco GLB bytes | stream bytes | error | RMS unlit | RMS lit |\n"
+     << "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   html << "<!doctype html><meta charset='utf-8'><title>" << html_name << " levels</title>"
        << "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse}td,th{padding:4px 10px;"
        << "border-bottom:1px solid #ddd;text-align:right}th:first-child,td:first-child{text-align:left}</style>"
        << "<h1>" << html_name << ": levels of detail</h1><p>" << pm->splits.size() << " vertex splits; RMS from veneer eval ("
        << eo.views << " views, " << eo.width << "x" << eo.height << ").</p>"
-       << "<table><tr><th>level</th><th>faces</th><th>wedges</th><th>splits</th><th>GLB bytes</th><th>Draco GLB bytes</th>"
+       << "<p>Stream bytes: the base mesh and the refinement batches (not the textures) a streaming client fetches to reach the level.</p>"
+       << "<table><tr><th>level</th><th>faces</th><th>wedges</th><th>splits</th><th>GLB bytes</th><th>Draco GLB bytes</th><th>stream bytes</th>"
        << "<th>error</th><th>RMS unlit</th><th>RMS lit</th></tr>";
   for (const Row& r : rows) {
-    std::snprintf(line, sizeof line, "| %s | %zu | %zu | %zu | %zu | %zu | %.3g | %.3f | %.3f |\n", r.level.name.c_str(),
-                  r.level.faces, r.level.wedges, r.level.splits, r.glb, r.draco, r.level.error, r.rms_unlit, r.rms_lit);
+    std::snprintf(line, sizeof line, "| %s | %zu | %zu | %zu | %zu | %zu | %zu | %.3g | %.3f | %.3f |\n", r.level.name.c_str(),
+                  r.level.faces, r.level.wedges, r.level.splits, r.glb, r.draco, r.stream, r.level.error, r.rms_unlit, r.rms_lit);
     md << line;
     std::snprintf(line, sizeof line,
-                  "<tr><td>%s</td><td>%zu</td><td>%zu</td><td>%zu</td><td>%zu</td><td>%zu</td><td>%.3g</td><td>%.3f</td><td>%.3f</td></tr>",
-                  r.level.name.c_str(), r.level.faces, r.level.wedges, r.level.splits, r.glb, r.draco, r.level.error,
+                  "<tr><td>%s</td><td>%zu</td><td>%zu</td><td>%zu</td><td>%zu</td><td>%zu</td><td>%zu</td><td>%.3g</td><td>%.3f</td><td>%.3f</td></tr>",
+                  r.level.name.c_str(), r.level.faces, r.level.wedges, r.level.splits, r.glb, r.draco, r.stream, r.level.error,
                   r.rms_unlit, r.rms_lit);
     html << line;
   }

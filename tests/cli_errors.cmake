@@ -154,7 +154,8 @@ endforeach()
 foreach(bad "serve;--store;${OUT}/store;--port;nan" "serve;--store;${OUT}/store;--queue;1e30"
             "serve;--store;${OUT}/store;--threads;2.5" "build;${OUT}/two-tetrahedra.obj;--store;${OUT}/store;--base-faces;1e30"
             "build;${OUT}/two-tetrahedra.obj;--store;${OUT}/store;--placement;middle"
-            "build;${OUT}/two-tetrahedra.obj;--store;${OUT}/store;--paper;--placement;endpoint")
+            "build;${OUT}/two-tetrahedra.obj;--store;${OUT}/store;--paper;--placement;endpoint"
+            "report;${OUT}/two-tetrahedra.obj;--out;${OUT}/report;--placement;middle")
   execute_process(COMMAND "${VENEER}" ${bad} RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
   if(NOT rc EQUAL 2)
     message(FATAL_ERROR "veneer ${bad}: expected exit 2, got ${rc}: ${err}")
