@@ -100,7 +100,7 @@ int run_build(int argc, char** argv) {
                  "  --paper         decimate with the paper's method\n"
                  "  --placement P   where a collapse puts the merged vertex: optimal (default, the quadric\n"
                  "                  optimum) or endpoint (an end of the edge, down to a quarter of the\n"
-                 "                  faces: about 14%% fewer batch bytes, a slightly coarser 50%% level)\n");
+                 "                  faces: about 14%% fewer bytes to the full level, coarser levels on the way)\n");
     return args.has("help") ? 0 : 2;
   }
   for (const auto& u : args.unknown({"help", "store", "j", "base-faces", "paper", "placement"})) {

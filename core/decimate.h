@@ -190,11 +190,13 @@ struct DecimateOptions {
   // the fine part of a progressive record then moves no vertex: the stream codes one position
   // instead of two and no attribute update for the vertex that stays. On the furniture set
   // (docs/bench/proto.md), down to 0.25: 87.9 instead of 102.6 bits per split (stream /
-  // single-rate Draco 1.43 instead of 1.64), with the levels at 20% and 10% as good (veneer
-  // eval's geometric mean RMS 3.342 / 3.970 unlit / lit, against 3.298 / 4.028) and the 50%
-  // level a little coarser (0.808 / 0.937 against 0.695 / 0.871); down to 0 (every collapse):
-  // 85.0 bits per split and 1.38, and every level coarser (SheenChair at 10%: 1.35 -> 1.92
-  // unlit). The full level is the exact original either way. Ignored in paper mode.
+  // single-rate Draco 1.43 instead of 1.64), with the levels at 20% and 10% about as good (veneer
+  // eval's geometric mean RMS 3.342 / 3.970 unlit / lit, against 3.298 / 4.028; SheenChair at
+  // 20%, just past the switch, 0.90 -> 1.04 unlit) and the 50% level a little coarser (0.808 /
+  // 0.937 against 0.695 / 0.871); down to 0 (every collapse): 85.0 bits per split and 1.38, and
+  // every level coarser (SheenChair at 10%: 1.35 -> 1.92 unlit). The full level is the exact
+  // original either way; per byte on the way there the optimum does as well or better, so this
+  // pays for clients that fetch the whole model. Ignored in paper mode.
   enum class Placement { kOptimal, kEndpoint } placement = Placement::kOptimal;
   double endpoint_down_to = 0.25;  // kEndpoint: a fraction of the input's faces, 0..1
   // Called now and then with the fraction done (0..1); return false to cancel.

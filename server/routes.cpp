@@ -690,7 +690,7 @@ nlohmann::json openapi() {
         {"parameters", json::array({q("base_faces", "integer", "base mesh size (0: max(256, faces/100))"),
                                     q("paper", "boolean", "decimate with the paper's method"),
                                     q("batch_bytes", "integer", "target batch size"),
-                                    q("placement", "string", "optimal (default) or endpoint: the merged vertex at an end of the edge down to a quarter of the faces (about 14% fewer batch bytes, a slightly coarser 50% level; not with paper)"),
+                                    q("placement", "string", "optimal (default) or endpoint: the merged vertex at an end of the edge down to a quarter of the faces (about 14% fewer bytes to the full level, coarser levels on the way; not with paper)"),
                                     q("name", "string", "the file name: a hint for format detection, and the model's display name (without directories and extension; in the list and info.json)")})},
         {"requestBody", {{"required", true}, {"content", {{"application/octet-stream", json::object()}}}}},
         {"responses",
