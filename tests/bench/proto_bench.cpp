@@ -71,8 +71,14 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::string(argv[i]) == "--reps" && i + 1 < argc)
       reps = std::max(1, std::atoi(argv[++i]));
-    else if (std::string(argv[i]) == "--placement" && i + 1 < argc)
-      endpoint = std::string(argv[++i]) == "endpoint";
+    else if (std::string(argv[i]) == "--placement" && i + 1 < argc) {
+      const std::string p = argv[++i];
+      if (p != "optimal" && p != "endpoint") {
+        std::fprintf(stderr, "bench_proto: --placement takes optimal or endpoint\n");
+        return 2;
+      }
+      endpoint = p == "endpoint";
+    }
     else if (std::string(argv[i]) == "--group" && i + 1 < argc)
       eo.group_splits = size_t(std::max(0, std::atoi(argv[++i])));
     else
