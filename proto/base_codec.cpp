@@ -297,7 +297,9 @@ Result<DecodeState> decode_base(const uint8_t* data, size_t size, const DecodeLi
   // attributes per point, checked to lie on the grid
   auto read_att = [&](int index, const Grid& g, float* out, size_t stride) -> bool {
     const draco::PointAttribute* a = dm->attribute(index);
-    if (!a || a->num_components() != g.dims) return false;
+    // the encoder writes float32 (a bool attribute's bytes need not be 0 or 1, and reading them
+    // as bool is undefined)
+    if (!a || a->num_components() != g.dims || a->data_type() != draco::DT_FLOAT32) return false;
     float v[4];
     for (uint32_t p = 0; p < nw; ++p) {
       if (!a->ConvertValue<float>(a->mapped_index(draco::PointIndex(p)), uint8_t(g.dims), v)) return false;

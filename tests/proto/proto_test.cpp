@@ -619,6 +619,16 @@ TEST(ProtoRejects, AModelTheGridCannotHoldIsRefusedWithWhatToDo) {
   }
 }
 
+// The base fuzzer's find: a base whose Draco block declares its positions as bool, with a byte 2
+// among them, which Draco's value conversion reads as a bool (undefined behaviour, caught by
+// UBSan). The encoder writes float32, and anything else is refused before a value is read.
+TEST(ProtoRejects, ABaseWhoseAttributesAreNotFloat32IsRefusedBeforeItsValuesAreRead) {
+  std::vector<uint8_t> found = read_bytes(test::data_dir() + "/fuzz-regressions/base-draco-bool-attribute.vnb");
+  ASSERT_FALSE(found.empty());
+  auto r = proto::decode_base(found.data(), found.size());
+  EXPECT_EQ(r.status().code(), StatusCode::kCorrupt) << r.status().to_string();
+}
+
 // Draco sizes its buffers by the counts its block claims before reading what they count: a base
 // whose Draco block is not what encode() writes (a sequential mesh of bitstream 2.2 with the
 // header's face and point counts) is refused before Draco sees it. The fuzzer's find: a block
