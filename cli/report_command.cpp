@@ -79,7 +79,8 @@ int run_report(int argc, char** argv) {
                  "usage: veneer report IN --out DIR [--views N] [--size WxH] [--levels 5000,...] [--texture IMAGE]\n"
                  "                     [--placement optimal|endpoint]\n"
                  "  builds the progressive record of IN and writes DIR/index.html and DIR/report.md with, per level:\n"
-                 "  faces, wedges, bytes (GLB and Draco GLB), geometric error and veneer eval RMS (unlit and lit);\n"
+                 "  faces, wedges, bytes (GLB, Draco GLB, and the stream a client fetches to reach the level),\n"
+                 "  geometric error and veneer eval RMS (unlit and lit);\n"
                  "  DIR/contact-sheet.png (the original and each level from two views) and DIR/rms.svg\n"
                  "  --views, --size   eval cameras and image size (default 10 views at 800x600)\n"
                  "  --placement P     the record's placement, as `veneer build --placement` (default optimal)\n");

@@ -379,8 +379,8 @@ Status decode_draco(const tinygltf::Model& model, const json& ext, uint64_t max_
     if (!a) return corrupt(where + ": Draco attribute " + std::string(name) + " is missing from the data");
     int c = comps ? comps : a->num_components();
     if (c < 1 || c > 4) return corrupt(where + ": Draco attribute has an unusable component count");
-    // glTF accessors are 8/16/32-bit integers or float32; a bool attribute's bytes need not be 0
-    // or 1, and Draco reads them as bool
+    // no glTF accessor is bool (nor an unknown type); a bool attribute's bytes need not be 0 or 1,
+    // and Draco's conversion reads them as bool
     if (a->data_type() == draco::DT_BOOL || a->data_type() == draco::DT_INVALID || a->data_type() >= draco::DT_TYPES_COUNT)
       return corrupt(where + ": Draco attribute has a data type no glTF accessor has");
     out->assign(n * c, 0.0);
